@@ -1,0 +1,1 @@
+"""trajopt: free-floating space-robot trajectory planning (model, Bézier curves, rollout)."""

@@ -1,0 +1,265 @@
+"""Bézier joint trajectories (SPEC §3): basis, boundary conditions, decision vector, limits.
+
+Time is normalised, τ = t / t_f ∈ [0, 1]. Joint j follows θ_j(τ) = Σ_k C(n,k)(1−τ)^{n−k} τ^k P_{j,k}
+with control points P (n_joints × (n+1), rad). The decision vector x holds, joint after joint, the
+free control points of that joint (P₃ … P_{n−3}, the free terminal points, then θ_f = P_n) and, in
+the ``"variable"`` time mode, t_f (s) as its last entry. ``control_points`` is an affine map of x, so
+it works on numbers (a batch of rows) and on CasADi symbols alike.
+"""
+
+from __future__ import annotations
+
+from math import comb
+
+import casadi as ca
+import numpy as np
+
+END_MODES = ("rest", "velocity", "free")
+TF_MODES = ("rule", "fixed", "variable")
+MIN_DEGREE = 5
+
+
+def bernstein(degree: int, tau: np.ndarray) -> np.ndarray:
+    """Bernstein basis b_{k,n}(τ) as a ((degree+1) × len(τ)) matrix."""
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    k = np.arange(degree + 1)[:, None]
+    coeff = np.array([comb(degree, i) for i in range(degree + 1)], dtype=float)[:, None]
+    return coeff * (1.0 - tau) ** (degree - k) * tau**k
+
+
+def derivative_basis(degree: int, tau: np.ndarray, order: int) -> np.ndarray:
+    """Matrix D with d^order θ/dτ^order = P @ D; shape ((degree+1) × len(τ)).
+
+    From d/dτ Σ P_k b_{k,n} = Σ n ΔP_k b_{k,n−1}, applied ``order`` times.
+    """
+    return difference_matrix(degree, order) @ bernstein(degree - order, tau)
+
+
+def difference_matrix(degree: int, order: int) -> np.ndarray:
+    """Matrix Δ with (P @ Δ)[:, k] = n(n−1)…(n−order+1) Δ^order P_k; shape (n+1) × (n+1−order)."""
+    out = np.eye(degree + 1)
+    for m in range(order):
+        size = degree + 1 - m
+        d = np.zeros((size, size - 1))
+        d[np.arange(size - 1), np.arange(size - 1)] = -(degree - m)
+        d[np.arange(1, size), np.arange(size - 1)] = degree - m
+        out = out @ d
+    return out
+
+
+class BezierJoints:
+    """The joint-space Bézier family of one problem.
+
+    Args:
+        theta0: initial joint angles θ₀, rad, shape (n_joints,).
+        lower, upper: joint range, rad.
+        vel_limit, acc_limit: |θ̇| and |θ̈| bounds, rad/s and rad/s².
+        degree: Bézier degree n ≥ 5 (default 7).
+        end: ``"rest"`` (θ̇ = θ̈ = 0 at t_f), ``"velocity"`` (P_{n−1} free, zero terminal
+            acceleration: the final velocity is n(P_n − P_{n−1})/t_f) or ``"free"`` (P_{n−2} and
+            P_{n−1} free).
+        tf_mode: ``"rule"`` (shortest t_f that meets the velocity and acceleration conditions,
+            floored at ``t_min``), ``"fixed"`` (t_f = ``tf``) or ``"variable"`` (t_f is the last
+            decision variable, bounded by ``tf_bounds``).
+        tf: the execution time of the ``"fixed"`` mode, s.
+        t_min: floor of the ``"rule"`` mode, s.
+        tf_bounds: (lower, upper) bounds of t_f in the ``"variable"`` mode, s.
+    """
+
+    def __init__(
+        self,
+        theta0: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        vel_limit: np.ndarray,
+        acc_limit: np.ndarray,
+        degree: int = 7,
+        end: str = "rest",
+        tf_mode: str = "rule",
+        tf: float | None = None,
+        t_min: float = 1.0,
+        tf_bounds: tuple[float, float] = (1.0, 600.0),
+    ) -> None:
+        if isinstance(degree, bool) or not isinstance(degree, int | np.integer) \
+                or degree < MIN_DEGREE:
+            raise ValueError(f"degree must be an integer >= {MIN_DEGREE}, got {degree!r}")
+        if end not in END_MODES:
+            raise ValueError(f"unknown end mode {end!r}; valid: {list(END_MODES)}")
+        if tf_mode not in TF_MODES:
+            raise ValueError(f"unknown tf_mode {tf_mode!r}; valid: {list(TF_MODES)}")
+        self.theta0 = _vector("theta0", theta0)
+        n_j = self.theta0.size
+        self.lower = _vector("lower", lower, n_j)
+        self.upper = _vector("upper", upper, n_j)
+        self.vel_limit = _vector("vel_limit", vel_limit, n_j, positive=True)
+        self.acc_limit = _vector("acc_limit", acc_limit, n_j, positive=True)
+        if np.any(self.theta0 < self.lower) or np.any(self.theta0 > self.upper):
+            raise ValueError(f"theta0 is outside the joint range: {self.theta0!r}")
+        if tf_mode == "fixed" and not (tf is not None and np.isfinite(tf) and tf > 0):
+            raise ValueError(f"tf must be positive and finite in the 'fixed' mode, got {tf!r}")
+        if not (np.isfinite(t_min) and t_min > 0):
+            raise ValueError(f"t_min must be positive and finite, got {t_min!r}")
+        lo, hi = tf_bounds
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+            raise ValueError(f"tf_bounds must satisfy 0 < lower < upper, got {tf_bounds!r}")
+        self.degree, self.end, self.tf_mode = int(degree), end, tf_mode
+        self.tf, self.t_min, self.tf_bounds = tf, float(t_min), (float(lo), float(hi))
+        self.n_joints = n_j
+        self._build_maps()
+
+    # -- decision vector ----------------------------------------------------------------------
+
+    def _free_indices(self) -> list[int]:
+        n = self.degree
+        first_end = {"rest": n, "velocity": n - 1, "free": n - 2}[self.end]
+        return list(range(3, n - 2)) + list(range(first_end, n + 1))
+
+    def _build_maps(self) -> None:
+        n, n_j = self.degree, self.n_joints
+        free = self._free_indices()
+        self.n_free = len(free)
+        self.n_var = n_j * self.n_free + (self.tf_mode == "variable")
+        # P (row-major, joint j point k at j*(n+1)+k) = M x + c
+        m = np.zeros((n_j * (n + 1), self.n_var))
+        c = np.zeros(n_j * (n + 1))
+        for j in range(n_j):
+            row = j * (n + 1)
+            col = {k: j * self.n_free + i for i, k in enumerate(free)}
+            for k in range(n + 1):
+                if k in col:
+                    m[row + k, col[k]] = 1.0
+                elif k <= 2:
+                    c[row + k] = self.theta0[j]
+            if self.end == "rest":
+                m[row + n - 2] = m[row + n - 1] = m[row + n]
+            elif self.end == "velocity":
+                m[row + n - 2] = 2 * m[row + n - 1] - m[row + n]
+        self._m, self._c = m, c
+        self._derived = [j * (n + 1) + k for j in range(n_j) for k in range(3, n + 1)
+                         if k not in free]
+        self._lower_x = np.concatenate([np.repeat(self.lower, self.n_free),
+                                        [self.tf_bounds[0]] * (self.tf_mode == "variable")])
+        self._upper_x = np.concatenate([np.repeat(self.upper, self.n_free),
+                                        [self.tf_bounds[1]] * (self.tf_mode == "variable")])
+
+    @property
+    def lower_bounds(self) -> np.ndarray:
+        """Box lower bound of x: the joint range for every control point (and t_f bounds)."""
+        return self._lower_x.copy()
+
+    @property
+    def upper_bounds(self) -> np.ndarray:
+        """Box upper bound of x."""
+        return self._upper_x.copy()
+
+    def control_points(self, x):
+        """Control points of x.
+
+        For a numpy batch X (m × n_var) returns P of shape (m, n_joints, n+1); for a 1-D numpy x
+        (n_joints, n+1); for a CasADi column x an (n_joints × (n+1)) CasADi matrix.
+        """
+        if isinstance(x, ca.SX | ca.MX | ca.DM):
+            flat = ca.mtimes(ca.DM(self._m), x) + ca.DM(self._c)
+            return ca.reshape(flat, self.degree + 1, self.n_joints).T
+        x = np.asarray(x, dtype=float)
+        flat = x @ self._m.T + self._c
+        return flat.reshape(x.shape[:-1] + (self.n_joints, self.degree + 1))
+
+    def decision_vector(self, control_points: np.ndarray, tf: float | None = None) -> np.ndarray:
+        """The x whose control points are ``control_points`` (left inverse of the affine map)."""
+        p = np.asarray(control_points, dtype=float).reshape(-1)
+        x = np.linalg.lstsq(self._m[:, : self.n_joints * self.n_free],
+                            p - self._c, rcond=None)[0]
+        if self.tf_mode == "variable":
+            if tf is None:
+                raise ValueError("tf is required in the 'variable' time mode")
+            x = np.append(x, tf)
+        return x
+
+    def straight_line(self, theta_f: np.ndarray, tf: float | None = None) -> np.ndarray:
+        """x of the rest-to-rest curve whose free points lie on the line from θ₀ to θ_f."""
+        n = self.degree
+        theta_f = _vector("theta_f", theta_f, self.n_joints)
+        s = np.clip((np.arange(n + 1) - 2) / (n - 4), 0.0, 1.0)
+        p = self.theta0[:, None] + (theta_f - self.theta0)[:, None] * s[None, :]
+        return self.decision_vector(p, tf)
+
+    # -- execution time and limits -----------------------------------------------------------
+
+    def tf_rule(self, control_points: np.ndarray) -> np.ndarray:
+        """Shortest t_f (s) meeting the convex-hull velocity and acceleration conditions.
+
+        ``control_points`` of shape (..., n_joints, n+1); returns shape (...).
+        """
+        p = np.asarray(control_points, dtype=float)
+        vel = np.abs(p @ difference_matrix(self.degree, 1)) / self.vel_limit[:, None]
+        acc = np.sqrt(np.abs(p @ difference_matrix(self.degree, 2)) / self.acc_limit[:, None])
+        need = np.maximum(vel.max(axis=(-1, -2)), acc.max(axis=(-1, -2)))
+        return np.maximum(need, self.t_min)
+
+    def execution_time(self, x):
+        """t_f (s) of x by the time mode: a float per row for numpy, a symbol for CasADi."""
+        if self.tf_mode == "variable":
+            return x[-1] if isinstance(x, ca.SX | ca.MX) else np.asarray(x)[..., -1]
+        if self.tf_mode == "fixed":
+            return self.tf if isinstance(x, ca.SX | ca.MX) else \
+                np.full(np.asarray(x).shape[:-1], float(self.tf))
+        if isinstance(x, ca.SX | ca.MX):
+            raise ValueError("the 'rule' time mode is not smooth; use 'variable' in an NLP")
+        return self.tf_rule(self.control_points(x))
+
+    def hull_conditions(self, x):
+        """Convex-hull sufficient conditions of the limits, feasible where ≤ 0 (dimensionless).
+
+        Rows: range of the derived control points (``(P − ub)/span`` and ``(lb − P)/span``; the free
+        ones are box bounds of x), ``±nΔP/(t_f θ̇_max) − 1`` and ``±n(n−1)Δ²P/(t_f² θ̈_max) − 1``,
+        leaving out rows that are zero for every x. In the ``"rule"`` mode the velocity and
+        acceleration rows hold by construction. Numpy batch (m × n_var) → (m × n_rows).
+        """
+        symbolic = isinstance(x, ca.SX | ca.MX)
+        tf = self.execution_time(x)
+        p = self.control_points(x)
+        flat = ca.reshape(p.T, -1, 1) if symbolic else p.reshape(p.shape[:-2] + (-1,))
+        rows = []
+        if self._derived:
+            span = np.repeat(self.upper - self.lower, self.degree + 1)[self._derived]
+            up = np.repeat(self.upper, self.degree + 1)[self._derived]
+            lo = np.repeat(self.lower, self.degree + 1)[self._derived]
+            d = flat[self._derived] if symbolic else flat[..., self._derived]
+            rows += [(d - up) / span, (lo - d) / span]
+        for order, limit, power in ((1, self.vel_limit, 1), (2, self.acc_limit, 2)):
+            op = np.kron(np.eye(self.n_joints), difference_matrix(self.degree, order).T)
+            keep = np.flatnonzero(np.abs(op @ self._m).sum(axis=1) > 0)
+            lim = np.repeat(limit, self.degree + 1 - order)[keep]
+            if symbolic:
+                diff = ca.mtimes(ca.DM(op[keep]), flat)
+                rows += [diff / (tf**power * lim) - 1, -diff / (tf**power * lim) - 1]
+            else:
+                diff = flat @ op[keep].T
+                scale = np.asarray(tf)[..., None] ** power * lim
+                rows += [diff / scale - 1, -diff / scale - 1]
+        return ca.vertcat(*rows) if symbolic else np.concatenate(rows, axis=-1)
+
+    # -- sampling -----------------------------------------------------------------------------
+
+    def sample(self, control_points: np.ndarray, tf: float, tau: np.ndarray):
+        """θ (rad), θ̇ (rad/s), θ̈ (rad/s²) at normalised times τ, each (len(τ), n_joints)."""
+        p = np.asarray(control_points, dtype=float)
+        return tuple((p @ derivative_basis(self.degree, tau, order)).T / tf**order
+                     for order in range(3))
+
+
+def _vector(field: str, value, size: int | None = None, positive: bool = False) -> np.ndarray:
+    """A finite float vector, broadcast to ``size``; ValueError naming ``field`` otherwise."""
+    arr = np.asarray(value, dtype=float)
+    if size is not None:
+        if arr.ndim > 1 or (arr.ndim == 1 and arr.size not in (1, size)):
+            raise ValueError(f"{field} must have {size} entries, got shape {arr.shape}")
+        arr = np.broadcast_to(arr.ravel() if arr.ndim else arr, (size,)).copy()
+    elif arr.ndim != 1:
+        raise ValueError(f"{field} must be a 1-D vector, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{field} must be finite, got {arr!r}")
+    if positive and np.any(arr <= 0):
+        raise ValueError(f"{field} must be positive, got {arr!r}")
+    return arr

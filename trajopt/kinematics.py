@@ -1,0 +1,164 @@
+"""Free-floating kinematics of a revolute tree on a floating base, derived once in CasADi SX.
+
+Everything here is expressed in the base frame Σ_b (origin at the base's reference point, which
+for the bundled robots is the base CoM) and depends on the joint angles θ (rad) only, not on the
+base pose.  With zero linear and angular momentum (SPEC §1):
+
+* system CoM ``c(θ)``; locked inertia ``Ĩ(θ)`` about the system CoM; coupling ``H̃(θ)`` with
+  ``L_b = Ĩ ω_b + H̃ θ̇``;
+* base angular velocity ``ω_b = −Ĩ⁻¹ H̃ θ̇`` and base linear velocity ``v_b = −ω_b × c − J_c θ̇``
+  (the base origin's velocity, in Σ_b), which together are Pinocchio's free-flyer velocity;
+* the generalized Jacobian J_g (seed Eq. 5) of every end effector.
+
+In the fixed-base mode the base is held at the origin: ω_b ≡ 0 and v_b ≡ 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from trajopt.robot import Robot
+from trajopt.spatial import axis_rotation, inverse_sym3, skew
+
+BASES = ("floating", "fixed")
+AXIS_OF = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
+           "JointModelRZ": (0.0, 0.0, 1.0)}
+
+
+@dataclass
+class Body:
+    """Symbolic state of one body (the base or a link) in Σ_b."""
+
+    rot: ca.SX  # 3×3, body (joint) frame → Σ_b
+    pos: ca.SX  # joint-frame origin, m
+    com: ca.SX  # CoM, m
+    omega: ca.SX  # angular velocity relative to the base, per unit joint rate
+    vel_com: ca.SX  # CoM velocity relative to the base
+    mass: float
+    inertia: np.ndarray  # 3×3 about the CoM, body frame
+
+
+def joint_axis(model: pin.Model, i: int) -> np.ndarray:
+    """Unit axis of revolute joint ``i`` of a Pinocchio model, in the joint frame."""
+    kind = model.joints[i].shortname()
+    if kind in AXIS_OF:
+        return np.array(AXIS_OF[kind])
+    return np.asarray(model.joints[i].extract().axis, dtype=float).ravel()
+
+
+class FreeFloatingModel:
+    """CasADi expressions and Functions of the free-floating (or fixed-base) kinematics.
+
+    Args:
+        robot: the robot whose Pinocchio model supplies joint placements, axes and inertias.
+        base: ``"floating"`` (default) or ``"fixed"``.
+    """
+
+    def __init__(self, robot: Robot, base: str = "floating") -> None:
+        if base not in BASES:
+            raise ValueError(f"unknown base mode {base!r}; valid: {list(BASES)}")
+        self.robot = robot
+        self.base = base
+        self.n = robot.n_joints
+        self.mass = robot.total_mass
+        theta = ca.SX.sym("theta", self.n)
+        rate = ca.SX.sym("theta_dot", self.n)
+        e = self.expressions(theta, rate)
+        self.joint_poses = ca.Function("joint_poses", [theta], [ca.horzcat(*e["rots"]),
+                                                                 ca.horzcat(*e["pos"])],
+                                       ["theta"], ["rot", "pos"])
+        self.link_coms = ca.Function("link_coms", [theta], [ca.horzcat(*e["coms"])],
+                                     ["theta"], ["com"])
+        self.system_com = ca.Function("system_com", [theta], [e["c"]], ["theta"], ["c"])
+        self.locked_inertia = ca.Function("locked_inertia", [theta], [e["I"]],
+                                          ["theta"], ["I"])
+        self.coupling = ca.Function("coupling", [theta], [e["H"]], ["theta"], ["H"])
+        self.base_omega = ca.Function("base_omega", [theta, rate], [e["omega_b"]],
+                                      ["theta", "theta_dot"], ["omega_b"])
+        self.base_twist = ca.Function("base_twist", [theta, rate],
+                                      [ca.vertcat(e["v_b"], e["omega_b"])],
+                                      ["theta", "theta_dot"], ["twist"])
+        self.ee_poses = ca.Function("ee_poses", [theta], [ca.horzcat(*e["ee_pos"]),
+                                                           ca.horzcat(*e["ee_rot"])],
+                                    ["theta"], ["pos", "rot"])
+        zeros = ca.DM.zeros(3, 3)
+        m_eye = self.mass * ca.DM.eye(3)
+        centroidal = ca.vertcat(
+            ca.horzcat(m_eye, -self.mass * skew(e["c"]), self.mass * e["J_c"]),
+            ca.horzcat(zeros, e["I"], e["H"]),
+        )
+        self.centroidal_map = ca.Function("centroidal_map", [theta], [centroidal],
+                                          ["theta"], ["A"])
+        self.generalized_jacobian = ca.Function("generalized_jacobian", [theta],
+                                                [ca.vertcat(*e["J_g"])], ["theta"], ["J_g"])
+        self.n_arms = len(robot.arms)
+
+    def expressions(self, theta: ca.SX, rate: ca.SX) -> dict:
+        """All kinematic expressions for symbols θ (rad) and θ̇ (rad per unit time).
+
+        Velocities are linear in ``rate``, so passing dθ/dτ gives rates per unit normalised time.
+        """
+        model = self.robot.model
+        base_inertia = model.inertias[1]
+        bodies = {1: Body(ca.SX.eye(3), ca.SX.zeros(3), ca.SX(base_inertia.lever),
+                          ca.SX.zeros(3), ca.SX.zeros(3), float(base_inertia.mass),
+                          np.array(base_inertia.inertia))}
+        for i in range(2, model.njoints):
+            parent = bodies[model.parents[i]]
+            placement = model.jointPlacements[i]
+            j = i - 2
+            axis_b = parent.rot @ ca.DM(placement.rotation @ joint_axis(model, i))
+            rot = parent.rot @ ca.DM(placement.rotation) @ axis_rotation(joint_axis(model, i),
+                                                                          theta[j])
+            pos = parent.pos + parent.rot @ ca.DM(placement.translation)
+            omega = parent.omega + axis_b * rate[j]
+            vel_origin = parent.vel_com + ca.cross(parent.omega, pos - parent.com)
+            inertia = model.inertias[i]
+            com = pos + rot @ ca.DM(inertia.lever)
+            vel_com = vel_origin + ca.cross(omega, com - pos)
+            bodies[i] = Body(rot, pos, com, omega, vel_com, float(inertia.mass),
+                             np.array(inertia.inertia))
+        links = [bodies[i] for i in range(1, model.njoints)]
+        c = sum((b.mass * b.com for b in links), ca.SX.zeros(3)) / self.mass
+        locked = ca.SX.zeros(3, 3)
+        h = ca.SX.zeros(3)
+        for b in links:
+            i_world = b.rot @ ca.DM(b.inertia) @ b.rot.T
+            d = skew(b.com - c)
+            locked += i_world + b.mass * (d.T @ d)
+            h += i_world @ b.omega + b.mass * (d @ b.vel_com)
+        coupling = ca.jacobian(h, rate)
+        vel_c = sum((b.mass * b.vel_com for b in links), ca.SX.zeros(3)) / self.mass
+        j_c = ca.jacobian(vel_c, rate)
+        if self.base == "fixed":
+            omega_b = ca.SX.zeros(3)
+            v_b = ca.SX.zeros(3)
+            j_omega = ca.SX.zeros(3, self.n)
+        else:
+            inv = inverse_sym3(locked)
+            omega_b = -inv @ h
+            v_b = -ca.cross(omega_b, c) - vel_c
+            j_omega = -inv @ coupling
+        ee_pos, ee_rot, j_g = [], [], []
+        for arm in self.robot.arms:
+            frame = model.frames[arm.ee_frame]
+            body = bodies[frame.parentJoint]
+            pe = body.pos + body.rot @ ca.DM(frame.placement.translation)
+            ee_pos.append(pe)
+            ee_rot.append(body.rot @ ca.DM(frame.placement.rotation))
+            j_v = ca.jacobian(body.vel_com + ca.cross(body.omega, pe - body.com), rate)
+            j_w = ca.jacobian(body.omega, rate)
+            if self.base == "fixed":
+                j_g.append(ca.vertcat(j_v, j_w))
+            else:
+                j_g.append(ca.vertcat(-skew(pe - c) @ j_omega + j_v - j_c, j_omega + j_w))
+        return {
+            "rots": [b.rot for b in links[1:]], "pos": [b.pos for b in links[1:]],
+            "coms": [b.com for b in links], "c": c, "I": locked, "H": coupling,
+            "J_c": j_c, "omega_b": omega_b, "v_b": v_b, "ee_pos": ee_pos, "ee_rot": ee_rot,
+            "J_g": j_g,
+        }

@@ -1,0 +1,150 @@
+"""Independent numerical routes through Pinocchio: the reference the CasADi model is tested against.
+
+Nothing here uses the CasADi model. Base twists come from Pinocchio's centroidal momentum matrix,
+torques from its RNEA/CRBA with a free-flyer root, motion from its ABA integrated by scipy. Frames
+as in the rest of trajopt: quaternions scalar first (w, x, y, z), twists ``[v_b, ω_b]`` in Σ_b.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from trajopt.robot import Robot
+
+JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product of scalar-first quaternions."""
+    return np.concatenate([[p[0] * q[0] - p[1:] @ q[1:]],
+                           p[0] * q[1:] + q[0] * p[1:] + np.cross(p[1:], q[1:])])
+
+
+def quat_to_rotation(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a scalar-first unit quaternion, through Pinocchio."""
+    w, x, y, z = q / np.linalg.norm(q)
+    return pin.Quaternion(w, x, y, z).toRotationMatrix()
+
+
+def zero_momentum_twist(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+    """Base twist [v_b, ω_b] (Σ_b) that makes the centroidal momentum zero, by Pinocchio's A_g."""
+    model, data = robot.model, robot.model.createData()
+    a_g = pin.computeCentroidalMap(model, data, robot.configuration(theta))
+    return -np.linalg.solve(a_g[:, :6], a_g[:, 6:] @ theta_dot)
+
+
+def joint_torques(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray,
+                  theta_ddot: np.ndarray, base: str = "floating") -> np.ndarray:
+    """Joint torques (N·m) along samples (K, n) of a motion, by inverse dynamics (seed Eq. 2).
+
+    Free floating: f_b = 0, so the base acceleration solves the first six rows of M a + b = 0;
+    the twist is the zero-momentum one. Fixed base: the base is held still. Zero gravity.
+    """
+    model, data = robot.model, robot.model.createData()
+    out = np.empty_like(np.asarray(theta_ddot, dtype=float))
+    for k, (th, thd, thdd) in enumerate(zip(theta, theta_dot, theta_ddot, strict=True)):
+        q = robot.configuration(th)
+        twist = np.zeros(6) if base == "fixed" else zero_momentum_twist(robot, th, thd)
+        v = np.concatenate([twist, thd])
+        bias = pin.rnea(model, data, q, v, np.zeros(model.nv))
+        mass = pin.crba(model, data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        a_base = np.zeros(6) if base == "fixed" else \
+            -np.linalg.solve(mass[:6, :6], mass[:6, 6:] @ thdd + bias[:6])
+        out[k] = mass[6:, :6] @ a_base + mass[6:, 6:] @ thdd + bias[6:]
+    return out
+
+
+def base_pose_from_com(robot: Robot, theta: np.ndarray, quat: np.ndarray,
+                       r_g: np.ndarray) -> np.ndarray:
+    """Base position r_b = r_g − R_b c(θ) (Σ_I) with the system CoM fixed at r_g."""
+    model, data = robot.model, robot.model.createData()
+    c = pin.centerOfMass(model, data, robot.configuration(theta))
+    return r_g - quat_to_rotation(quat) @ c
+
+
+def ee_poses(robot: Robot, theta: np.ndarray, quat: np.ndarray,
+             base_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """End-effector positions (n_arms, 3) and rotations (n_arms, 3, 3) in Σ_I by Pinocchio FK."""
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, robot.configuration(theta, quat, base_pos))
+    frames = [data.oMf[arm.ee_frame] for arm in robot.arms]
+    return (np.array([f.translation for f in frames]), np.array([f.rotation for f in frames]))
+
+
+def rollout_rk4(robot: Robot, theta: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
+    """Base quaternions at the nodes of an RK4 rollout in τ, with Pinocchio's twists.
+
+    ``theta`` and ``dtheta`` (dθ/dτ) are sampled at the 2N+1 stage times τ = i/(2N); the result
+    has shape (N+1, 4). Same scheme as :mod:`trajopt.rollout` (renormalised RK4), evaluated by a
+    Python loop: the baseline of the benchmarks.
+    """
+    steps = (len(theta) - 1) // 2
+    omega = [zero_momentum_twist(robot, th, d)[3:] for th, d in zip(theta, dtheta, strict=True)]
+    h = 1.0 / steps
+    quats = [np.array([1.0, 0.0, 0.0, 0.0])]
+    for k in range(steps):
+        q = quats[-1]
+        w0, wm, w1 = omega[2 * k], omega[2 * k + 1], omega[2 * k + 2]
+
+        def rate(qq: np.ndarray, w: np.ndarray) -> np.ndarray:
+            return 0.5 * quat_multiply(qq, np.concatenate([[0.0], w]))
+
+        k1 = rate(q, w0)
+        k2 = rate(q + 0.5 * h * k1, wm)
+        k3 = rate(q + 0.5 * h * k2, wm)
+        k4 = rate(q + h * k3, w1)
+        q_next = q + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        quats.append(q_next / np.linalg.norm(q_next))
+    return np.array(quats)
+
+
+def replay_kinematics(robot: Robot, motion: JointMotion, tf: float,
+                      rtol: float = 1e-11, atol: float = 1e-13) -> np.ndarray:
+    """Final base quaternion after following θ(t) with zero momentum, by solve_ivp (DOP853).
+
+    ``motion(t)`` returns (θ, θ̇, θ̈) at time t ∈ [0, tf].
+    """
+    def rhs(t: float, q: np.ndarray) -> np.ndarray:
+        th, thd, _ = motion(t)
+        w = zero_momentum_twist(robot, th, thd)[3:]
+        return 0.5 * quat_multiply(q, np.concatenate([[0.0], w]))
+
+    sol = solve_ivp(rhs, (0.0, tf), [1.0, 0.0, 0.0, 0.0], method="DOP853", rtol=rtol,
+                    atol=atol)
+    q = sol.y[:, -1]
+    return q / np.linalg.norm(q)
+
+
+def replay_dynamics(robot: Robot, motion: JointMotion, tf: float, theta0: np.ndarray,
+                    rtol: float = 1e-11, atol: float = 1e-12) -> dict[str, np.ndarray]:
+    """Drive Pinocchio's forward dynamics (ABA, free flyer, zero gravity) with the torques of
+    :func:`joint_torques` along ``motion`` and integrate from rest by solve_ivp (DOP853).
+
+    The torques are open loop: they depend on t only, never on the simulated state. Returns the
+    final ``theta``, ``base_quat``, ``base_pos`` (Σ_I), ``ee_pos`` (n_arms, 3) and ``ee_rot``.
+    """
+    model, data = robot.model, robot.model.createData()
+    n = robot.n_joints
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        pos, quat, th, v = y[:3], y[3:7], y[7:7 + n], y[7 + n:]
+        plan = motion(t)
+        tau = joint_torques(robot, *(np.atleast_2d(a) for a in plan))[0]
+        q = robot.configuration(th, quat / np.linalg.norm(quat), pos)
+        acc = pin.aba(model, data, q, v, np.concatenate([np.zeros(6), tau]))
+        return np.concatenate([quat_to_rotation(quat) @ v[:3],
+                               0.5 * quat_multiply(quat, np.concatenate([[0.0], v[3:6]])),
+                               v[6:], acc])
+
+    y0 = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], theta0, np.zeros(6 + n)])
+    sol = solve_ivp(rhs, (0.0, tf), y0, method="DOP853", rtol=rtol, atol=atol)
+    y = sol.y[:, -1]
+    quat = y[3:7] / np.linalg.norm(y[3:7])
+    ee_pos, ee_rot = ee_poses(robot, y[7:7 + n], quat, y[:3])
+    return {"theta": y[7:7 + n], "base_quat": quat, "base_pos": y[:3], "ee_pos": ee_pos,
+            "ee_rot": ee_rot}

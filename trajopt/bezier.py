@@ -3,8 +3,8 @@
 Time is normalised, τ = t / t_f ∈ [0, 1]. Joint j follows θ_j(τ) = Σ_k C(n,k)(1−τ)^{n−k} τ^k P_{j,k}
 with control points P (n_joints × (n+1), rad). The decision vector x holds, joint after joint, the
 free control points of that joint (P₃ … P_{n−3}, the free terminal points, then θ_f = P_n) and, in
-the ``"variable"`` time mode, t_f (s) as its last entry. ``control_points`` is an affine map of x, so
-it works on numbers (a batch of rows) and on CasADi symbols alike.
+the ``"variable"`` time mode, t_f (s) as its last entry. ``control_points`` is an affine map of x,
+so it works on numbers (a batch of rows) and on CasADi symbols alike.
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from trajopt.bezier import derivative_basis
 from trajopt.robot import Robot
 
 JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -32,7 +33,7 @@ def quat_to_rotation(q: np.ndarray) -> np.ndarray:
 
 def zero_momentum_twist(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
     """Base twist [v_b, ω_b] (Σ_b) that makes the centroidal momentum zero, by Pinocchio's A_g."""
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, robot.data
     a_g = pin.computeCentroidalMap(model, data, robot.configuration(theta))
     return -np.linalg.solve(a_g[:, :6], a_g[:, 6:] @ theta_dot)
 
@@ -44,7 +45,7 @@ def joint_torques(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray,
     Free floating: f_b = 0, so the base acceleration solves the first six rows of M a + b = 0;
     the twist is the zero-momentum one. Fixed base: the base is held still. Zero gravity.
     """
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, robot.data
     out = np.empty_like(np.asarray(theta_ddot, dtype=float))
     for k, (th, thd, thdd) in enumerate(zip(theta, theta_dot, theta_ddot, strict=True)):
         q = robot.configuration(th)
@@ -62,7 +63,7 @@ def joint_torques(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray,
 def base_pose_from_com(robot: Robot, theta: np.ndarray, quat: np.ndarray,
                        r_g: np.ndarray) -> np.ndarray:
     """Base position r_b = r_g − R_b c(θ) (Σ_I) with the system CoM fixed at r_g."""
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, robot.data
     c = pin.centerOfMass(model, data, robot.configuration(theta))
     return r_g - quat_to_rotation(quat) @ c
 
@@ -70,37 +71,50 @@ def base_pose_from_com(robot: Robot, theta: np.ndarray, quat: np.ndarray,
 def ee_poses(robot: Robot, theta: np.ndarray, quat: np.ndarray,
              base_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """End-effector positions (n_arms, 3) and rotations (n_arms, 3, 3) in Σ_I by Pinocchio FK."""
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, robot.data
     pin.framesForwardKinematics(model, data, robot.configuration(theta, quat, base_pos))
     frames = [data.oMf[arm.ee_frame] for arm in robot.arms]
     return (np.array([f.translation for f in frames]), np.array([f.rotation for f in frames]))
 
 
-def rollout_rk4(robot: Robot, theta: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
-    """Base quaternions at the nodes of an RK4 rollout in τ, with Pinocchio's twists.
+def rollout_loop(robot: Robot, control_points: np.ndarray, steps: int) -> dict[str, np.ndarray]:
+    """The rollout of :mod:`trajopt.rollout` as a Python loop over Pinocchio calls.
 
-    ``theta`` and ``dtheta`` (dθ/dτ) are sampled at the 2N+1 stage times τ = i/(2N); the result
-    has shape (N+1, 4). Same scheme as :mod:`trajopt.rollout` (renormalised RK4), evaluated by a
-    Python loop: the baseline of the benchmarks.
+    Same scheme (renormalised RK4 in τ over ``steps`` steps, ω_b at the 2N+1 stage times), but
+    every twist comes from Pinocchio's centroidal map and every pose from its forward kinematics:
+    the independent reference of the tests and the baseline of the benchmarks. Returns ``quat``
+    (N+1, 4), ``base_pos`` (N+1, 3), ``ee_pos`` (N+1, n_arms, 3) and ``ee_rot`` at the nodes.
     """
-    steps = (len(theta) - 1) // 2
+    p = np.asarray(control_points, dtype=float)
+    degree = p.shape[1] - 1
+    stages = np.linspace(0.0, 1.0, 2 * steps + 1)
+    theta = (p @ derivative_basis(degree, stages, 0)).T
+    dtheta = (p @ derivative_basis(degree, stages, 1)).T
     omega = [zero_momentum_twist(robot, th, d)[3:] for th, d in zip(theta, dtheta, strict=True)]
     h = 1.0 / steps
     quats = [np.array([1.0, 0.0, 0.0, 0.0])]
+
+    def rate(q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return 0.5 * quat_multiply(q, np.concatenate([[0.0], w]))
+
     for k in range(steps):
         q = quats[-1]
         w0, wm, w1 = omega[2 * k], omega[2 * k + 1], omega[2 * k + 2]
-
-        def rate(qq: np.ndarray, w: np.ndarray) -> np.ndarray:
-            return 0.5 * quat_multiply(qq, np.concatenate([[0.0], w]))
-
         k1 = rate(q, w0)
         k2 = rate(q + 0.5 * h * k1, wm)
         k3 = rate(q + 0.5 * h * k2, wm)
         k4 = rate(q + h * k3, w1)
         q_next = q + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         quats.append(q_next / np.linalg.norm(q_next))
-    return np.array(quats)
+    r_g = pin.centerOfMass(robot.model, robot.data, robot.configuration(theta[0]))
+    base, ee_pos, ee_rot = [], [], []
+    for k, q in enumerate(quats):
+        base.append(base_pose_from_com(robot, theta[2 * k], q, r_g))
+        pos, rot = ee_poses(robot, theta[2 * k], q, base[-1])
+        ee_pos.append(pos)
+        ee_rot.append(rot)
+    return {"quat": np.array(quats), "base_pos": np.array(base), "ee_pos": np.array(ee_pos),
+            "ee_rot": np.array(ee_rot)}
 
 
 def replay_kinematics(robot: Robot, motion: JointMotion, tf: float,
@@ -128,7 +142,7 @@ def replay_dynamics(robot: Robot, motion: JointMotion, tf: float, theta0: np.nda
     The torques are open loop: they depend on t only, never on the simulated state. Returns the
     final ``theta``, ``base_quat``, ``base_pos`` (Σ_I), ``ee_pos`` (n_arms, 3) and ``ee_rot``.
     """
-    model, data = robot.model, robot.model.createData()
+    model, data = robot.model, robot.data
     n = robot.n_joints
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:

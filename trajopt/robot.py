@@ -58,6 +58,7 @@ class Robot:
                     "on a floating base are supported"
                 )
         self.model = model
+        self.data = model.createData()  # scratch for numeric Pinocchio calls; not thread safe
         self.n_joints = model.nv - 6
         self.joint_names = tuple(model.names[i] for i in range(2, model.njoints))
         self.lower = np.array(model.lowerPositionLimit[7:], dtype=float)

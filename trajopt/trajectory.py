@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 
 @dataclass(frozen=True)
@@ -39,3 +40,9 @@ class Trajectory:
         rel_w = w0 * w + v @ v0  # conj(q0) ⊗ q
         rel_v = w0 * v - w[:, None] * v0 - np.cross(v0, v)
         return 2.0 * np.arctan2(np.linalg.norm(rel_v, axis=1), np.abs(rel_w))
+
+    def attitude_rpy(self) -> np.ndarray:
+        """Base attitude relative to t = 0 as (roll, pitch, yaw), ZYX Euler angles, rad; (K, 3)."""
+        rel = Rotation.from_quat(self.base_quat[0], scalar_first=True).inv() * \
+            Rotation.from_quat(self.base_quat, scalar_first=True)
+        return rel.as_euler("ZYX")[:, ::-1]

@@ -1,0 +1,98 @@
+"""Rollout throughput: the batched compiled CasADi path against a Python loop over Pinocchio.
+
+Both paths roll out the same random DASR-7 trajectories (degree 7, N RK4 steps: base quaternion,
+base position and end-effector poses at every node) in one process; their results are checked
+equal before anything is timed. Prints rollouts/s for each and ends with ``speedup: <n>x``.
+
+    python -m experiments.bench_rollout [--batch 40] [--steps 100] [--seconds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+from problems.robots import load
+from trajopt import pinocchio_reference as ref
+from trajopt.bezier import BezierJoints
+from trajopt.kinematics import FreeFloatingModel
+from trajopt.rollout import Rollout
+
+THETA0 = np.deg2rad([0.0, 45.0, 0.0, -90.0, 0.0, 45.0, 0.0] * 2)
+
+
+def random_curves(bz: BezierJoints, count: int, seed: int) -> np.ndarray:
+    """Control points (count, 14, 8) of random rest-to-rest curves inside the joint box."""
+    rng = np.random.default_rng(seed)
+    x = np.repeat(THETA0, bz.n_free) + np.deg2rad(rng.normal(0.0, 40.0, (count, bz.n_var)))
+    return bz.control_points(np.clip(x, bz.lower_bounds, bz.upper_bounds))
+
+
+def cpu_name() -> str:
+    """The processor's model name (Linux), else what ``platform`` knows."""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def rate(fn, seconds: float, per_call: int) -> float:
+    """Calls ``fn`` for at least ``seconds`` (after one warm-up call); returns items per second."""
+    fn()
+    calls, start = 0, time.perf_counter()
+    while True:
+        fn()
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return calls * per_call / elapsed
+
+
+def main(argv: list[str] | None = None) -> float:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", type=int, default=40, help="rollouts per batched call")
+    parser.add_argument("--steps", type=int, default=100, help="RK4 steps N")
+    parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement, s")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.batch < 1 or args.steps < 1 or args.seconds <= 0:
+        parser.error("--batch and --steps must be >= 1 and --seconds > 0")
+
+    robot = load("dasr7")
+    bz = BezierJoints(THETA0, robot.lower, robot.upper, robot.vel_limit, robot.acc_limit)
+    rollout = Rollout(FreeFloatingModel(robot), bz.degree, args.steps)
+    curves = random_curves(bz, args.batch, args.seed)
+    print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, "
+          f"{rollout.threads} threads; DASR-7, degree {bz.degree}, N = {args.steps}")
+
+    fast = rollout.evaluate(curves)
+    worst = 0.0
+    for i in range(min(4, args.batch)):
+        loop = ref.rollout_loop(robot, curves[i], args.steps)
+        worst = max(worst, np.abs(fast["quat"][i] - loop["quat"]).max(),
+                    np.abs(fast["ee_pos"][i].reshape(loop["ee_pos"].shape)
+                           - loop["ee_pos"]).max())
+    print(f"max difference between the two paths: {worst:.1e}")
+    if worst > 1e-10:
+        raise SystemExit("the compiled rollout and the Pinocchio loop disagree")
+
+    compiled = rate(lambda: rollout.evaluate(curves), args.seconds, args.batch)
+    counter = iter(range(10**9))
+    pinocchio = rate(lambda: ref.rollout_loop(robot, curves[next(counter) % args.batch],
+                                              args.steps), args.seconds, 1)
+    print(f"compiled CasADi, batched over {rollout.threads} threads: {compiled:10.1f} rollouts/s")
+    print(f"Python loop over Pinocchio:                  {pinocchio:10.1f} rollouts/s")
+    speedup = compiled / pinocchio
+    print(f"speedup: {speedup:.0f}x")
+    return speedup
+
+
+if __name__ == "__main__":
+    main()

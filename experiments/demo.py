@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     bz = BezierJoints(THETA0, robot.lower, robot.upper, robot.vel_limit, robot.acc_limit)
     p = bz.control_points(bz.straight_line(THETA_STAR))
     tf = float(bz.tf_rule(p))
-    traj = Rollout(FreeFloatingModel(robot), bz.degree).trajectory(p, tf)
+    traj = Rollout(FreeFloatingModel(robot), bz.degree, steps=100).trajectory(p, tf)
     fixed = Rollout(FreeFloatingModel(robot, "fixed"), bz.degree).trajectory(p, tf)
 
     def motion(t: float):

@@ -48,7 +48,7 @@ def test_trajectory_rates_are_physical(rng):
     tf = float(bz.tf_rule(p))
     traj = ro.trajectory(p, tf)
     assert traj.t[-1] == pytest.approx(tf)
-    for k in (10, 50, 90):
+    for k in (10, 25, 40):
         theta, vel, acc = (a[0] for a in bz.sample(p, tf, traj.t[k:k + 1] / tf))
         np.testing.assert_allclose(traj.theta[k], theta, atol=1e-14)
         np.testing.assert_allclose(traj.theta_dot[k], vel, atol=1e-14)
@@ -95,7 +95,7 @@ def test_planar_closed_joint_loop_leaves_a_net_base_rotation():
     p[0, 4], p[1, 3] = th0[0] + 1.2, th0[1] - 0.6
     assert np.array_equal(p[:, -1], th0)
     tf = float(bz.tf_rule(p))
-    traj = rollout("planar2").trajectory(p, tf)
+    traj = rollout("planar2", steps=200).trajectory(p, tf)
     net = traj.base_quat[-1]
     assert np.allclose(traj.theta[-1], th0, atol=1e-14)
     angle = rotation_angle(traj.base_quat[0], net)

@@ -42,6 +42,18 @@ class Body:
     inertia: np.ndarray  # 3×3 about the CoM, body frame
 
 
+def constant(values: np.ndarray) -> ca.DM:
+    """A numeric model constant as a sparse DM: entries within 1e-12 of 0 or ±1 are snapped.
+
+    URDF angles such as π/2 leave cos(π/2) ≈ 6e-17 in Pinocchio's placements; snapping them makes
+    the zeros structural, so CasADi drops the products they would cost in every kernel.
+    """
+    arr = np.array(values, dtype=float)
+    for target in (0.0, 1.0, -1.0):
+        arr[np.abs(arr - target) < 1e-12] = target
+    return ca.sparsify(ca.DM(arr))
+
+
 def joint_axis(model: pin.Model, i: int) -> np.ndarray:
     """Unit axis of revolute joint ``i`` of a Pinocchio model, in the joint frame."""
     kind = model.joints[i].shortname()
@@ -111,14 +123,14 @@ class FreeFloatingModel:
             parent = bodies[model.parents[i]]
             placement = model.jointPlacements[i]
             j = i - 2
-            axis_b = parent.rot @ ca.DM(placement.rotation @ joint_axis(model, i))
-            rot = parent.rot @ ca.DM(placement.rotation) @ axis_rotation(joint_axis(model, i),
+            axis_b = parent.rot @ constant(placement.rotation @ joint_axis(model, i))
+            rot = parent.rot @ constant(placement.rotation) @ axis_rotation(joint_axis(model, i),
                                                                           theta[j])
-            pos = parent.pos + parent.rot @ ca.DM(placement.translation)
+            pos = parent.pos + parent.rot @ constant(placement.translation)
             omega = parent.omega + axis_b * rate[j]
             vel_origin = parent.vel_com + ca.cross(parent.omega, pos - parent.com)
             inertia = model.inertias[i]
-            com = pos + rot @ ca.DM(inertia.lever)
+            com = pos + rot @ constant(inertia.lever)
             vel_com = vel_origin + ca.cross(omega, com - pos)
             bodies[i] = Body(rot, pos, com, omega, vel_com, float(inertia.mass),
                              np.array(inertia.inertia))
@@ -127,7 +139,7 @@ class FreeFloatingModel:
         locked = ca.SX.zeros(3, 3)
         h = ca.SX.zeros(3)
         for b in links:
-            i_world = b.rot @ ca.DM(b.inertia) @ b.rot.T
+            i_world = b.rot @ constant(b.inertia) @ b.rot.T
             d = skew(b.com - c)
             locked += i_world + b.mass * (d.T @ d)
             h += i_world @ b.omega + b.mass * (d @ b.vel_com)
@@ -147,9 +159,9 @@ class FreeFloatingModel:
         for arm in self.robot.arms:
             frame = model.frames[arm.ee_frame]
             body = bodies[frame.parentJoint]
-            pe = body.pos + body.rot @ ca.DM(frame.placement.translation)
+            pe = body.pos + body.rot @ constant(frame.placement.translation)
             ee_pos.append(pe)
-            ee_rot.append(body.rot @ ca.DM(frame.placement.rotation))
+            ee_rot.append(body.rot @ constant(frame.placement.rotation))
             j_v = ca.jacobian(body.vel_com + ca.cross(body.omega, pe - body.com), rate)
             j_w = ca.jacobian(body.omega, rate)
             if self.base == "fixed":

@@ -66,11 +66,12 @@ class Rollout:
     Args:
         model: the free-floating (or fixed-base) kinematic model.
         degree: Bézier degree n.
-        steps: number N ≥ 1 of RK4 steps over τ ∈ [0, 1] (default 100).
+        steps: number N ≥ 1 of RK4 steps over τ ∈ [0, 1] (default 50: the attitude error is
+            ≈ 5e-8 rad on large DASR-7 motions, 3e-9 rad at N = 100).
         threads: threads for batched evaluation (default: the number of CPUs).
     """
 
-    def __init__(self, model: FreeFloatingModel, degree: int, steps: int = 100,
+    def __init__(self, model: FreeFloatingModel, degree: int, steps: int = 50,
                  threads: int | None = None) -> None:
         if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
             raise ValueError(f"steps (N) must be an integer >= 1, got {steps!r}")

@@ -137,10 +137,30 @@ class BezierJoints:
         self._m, self._c = m, c
         self._derived = [j * (n + 1) + k for j in range(n_j) for k in range(3, n + 1)
                          if k not in free]
+        self._hull = self._hull_rows()
         self._lower_x = np.concatenate([np.repeat(self.lower, self.n_free),
                                         [self.tf_bounds[0]] * (self.tf_mode == "variable")])
         self._upper_x = np.concatenate([np.repeat(self.upper, self.n_free),
                                         [self.tf_bounds[1]] * (self.tf_mode == "variable")])
+
+    def _hull_rows(self) -> list[tuple[np.ndarray, np.ndarray, int]]:
+        """The hull conditions as groups (A, b, p): rows (A x + b)/t_f^p − 1 ≤ 0."""
+        n, n_j, m, c = self.degree, self.n_joints, self._m, self._c
+        groups = []
+        if self._derived:  # range of the control points that are not entries of x
+            span = np.repeat(self.upper - self.lower, n + 1)[self._derived, None]
+            lo = np.repeat(self.lower, n + 1)[self._derived]
+            hi = np.repeat(self.upper, n + 1)[self._derived]
+            a, b = m[self._derived] / span, c[self._derived]
+            groups.append((np.vstack([a, -a]),
+                           np.concatenate([(b - lo) / span[:, 0], (hi - b) / span[:, 0]]), 0))
+        for order, limit in ((1, self.vel_limit), (2, self.acc_limit)):
+            op = np.kron(np.eye(n_j), difference_matrix(n, order).T)
+            keep = np.flatnonzero(np.abs(op @ m).sum(axis=1) > 0)
+            lim = np.repeat(limit, n + 1 - order)[keep, None]
+            a, b = op[keep] @ m / lim, op[keep] @ c / lim[:, 0]
+            groups.append((np.vstack([a, -a]), np.concatenate([b, -b]), order))
+        return groups
 
     @property
     def lower_bounds(self) -> np.ndarray:
@@ -186,11 +206,20 @@ class BezierJoints:
 
     # -- execution time and limits -----------------------------------------------------------
 
-    def tf_rule(self, control_points: np.ndarray) -> np.ndarray:
+    def tf_rule(self, control_points):
         """Shortest t_f (s) meeting the convex-hull velocity and acceleration conditions.
 
-        ``control_points`` of shape (..., n_joints, n+1); returns shape (...).
+        Numpy ``control_points`` of shape (..., n_joints, n+1) give shape (...); a CasADi
+        (n_joints × (n+1)) matrix gives a (non-smooth) expression.
         """
+        if isinstance(control_points, ca.SX | ca.MX):
+            p = control_points
+            vel = ca.fabs(ca.mtimes(p, ca.DM(difference_matrix(self.degree, 1))))
+            acc = ca.fabs(ca.mtimes(p, ca.DM(difference_matrix(self.degree, 2))))
+            need = ca.fmax(ca.mmax(vel / ca.repmat(ca.DM(self.vel_limit), 1, vel.shape[1])),
+                           ca.sqrt(ca.mmax(acc / ca.repmat(ca.DM(self.acc_limit), 1,
+                                                           acc.shape[1]))))
+            return ca.fmax(need, self.t_min)
         p = np.asarray(control_points, dtype=float)
         vel = np.abs(p @ difference_matrix(self.degree, 1)) / self.vel_limit[:, None]
         acc = np.sqrt(np.abs(p @ difference_matrix(self.degree, 2)) / self.acc_limit[:, None])
@@ -198,46 +227,33 @@ class BezierJoints:
         return np.maximum(need, self.t_min)
 
     def execution_time(self, x):
-        """t_f (s) of x by the time mode: a float per row for numpy, a symbol for CasADi."""
+        """t_f (s) of x by the time mode: a float per row for numpy, an expression for CasADi
+        (in the ``"rule"`` mode a non-smooth one: an NLP should treat t_f as a variable)."""
+        symbolic = isinstance(x, ca.SX | ca.MX)
         if self.tf_mode == "variable":
-            return x[-1] if isinstance(x, ca.SX | ca.MX) else np.asarray(x)[..., -1]
+            return x[-1] if symbolic else np.asarray(x)[..., -1]
         if self.tf_mode == "fixed":
-            return self.tf if isinstance(x, ca.SX | ca.MX) else \
-                np.full(np.asarray(x).shape[:-1], float(self.tf))
-        if isinstance(x, ca.SX | ca.MX):
-            raise ValueError("the 'rule' time mode is not smooth; use 'variable' in an NLP")
+            return self.tf if symbolic else np.full(np.asarray(x).shape[:-1], float(self.tf))
         return self.tf_rule(self.control_points(x))
 
-    def hull_conditions(self, x):
+    def hull_conditions(self, x, tf=None):
         """Convex-hull sufficient conditions of the limits, feasible where ≤ 0 (dimensionless).
 
         Rows: range of the derived control points (``(P − ub)/span`` and ``(lb − P)/span``; the free
         ones are box bounds of x), ``±nΔP/(t_f θ̇_max) − 1`` and ``±n(n−1)Δ²P/(t_f² θ̈_max) − 1``,
         leaving out rows that are zero for every x. In the ``"rule"`` mode the velocity and
         acceleration rows hold by construction. Numpy batch (m × n_var) → (m × n_rows).
+        ``tf`` overrides the execution time of the mode (an NLP treats t_f as a variable).
         """
         symbolic = isinstance(x, ca.SX | ca.MX)
-        tf = self.execution_time(x)
-        p = self.control_points(x)
-        flat = ca.reshape(p.T, -1, 1) if symbolic else p.reshape(p.shape[:-2] + (-1,))
+        tf = self.execution_time(x) if tf is None else tf
         rows = []
-        if self._derived:
-            span = np.repeat(self.upper - self.lower, self.degree + 1)[self._derived]
-            up = np.repeat(self.upper, self.degree + 1)[self._derived]
-            lo = np.repeat(self.lower, self.degree + 1)[self._derived]
-            d = flat[self._derived] if symbolic else flat[..., self._derived]
-            rows += [(d - up) / span, (lo - d) / span]
-        for order, limit, power in ((1, self.vel_limit, 1), (2, self.acc_limit, 2)):
-            op = np.kron(np.eye(self.n_joints), difference_matrix(self.degree, order).T)
-            keep = np.flatnonzero(np.abs(op @ self._m).sum(axis=1) > 0)
-            lim = np.repeat(limit, self.degree + 1 - order)[keep]
+        for a, b, power in self._hull:
             if symbolic:
-                diff = ca.mtimes(ca.DM(op[keep]), flat)
-                rows += [diff / (tf**power * lim) - 1, -diff / (tf**power * lim) - 1]
+                rows.append((ca.mtimes(ca.DM(a), x) + ca.DM(b)) / tf**power - 1)
             else:
-                diff = flat @ op[keep].T
-                scale = np.asarray(tf)[..., None] ** power * lim
-                rows += [diff / scale - 1, -diff / scale - 1]
+                lin = np.asarray(x, dtype=float) @ a.T + b
+                rows.append(lin / np.asarray(tf, dtype=float)[..., None] ** power - 1)
         return ca.vertcat(*rows) if symbolic else np.concatenate(rows, axis=-1)
 
     # -- sampling -----------------------------------------------------------------------------

@@ -1,15 +1,20 @@
 """Compile CasADi Functions to C shared libraries, cached on disk by a hash of the source.
 
 The cache lives in ``$TRAJOPT_CACHE`` or the user cache directory (``platformdirs``), never in the
-repository. A library is keyed by the SHA-256 of the generated C code, the compiler command and the
-CasADi version, so any change in what generated it makes a new one. Without a C compiler the
-Function is returned as it is and runs on CasADi's virtual machine.
+repository. A library is keyed by the SHA-256 of the generated C code, the compiler command, the
+CasADi version and the processor, so any change in what generated it makes a new one. Without a C
+compiler the Function is returned as it is and runs on CasADi's virtual machine.
+
+Flags: ``-march=native`` (the library is built where it runs) and ``-ffinite-math-only``, which
+lets gcc inline ``fmin``/``fmax``. The kernels never form NaN or inf (every division is guarded,
+and problems reject non-finite input), and the tests check the compiled code against the VM.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -19,7 +24,8 @@ from pathlib import Path
 import casadi as ca
 import platformdirs
 
-CFLAGS = ("-O3", "-fPIC", "-shared")
+FAST_FLAGS = ("-O2", "-march=native", "-ffinite-math-only", "-fno-signed-zeros")
+PORTABLE_FLAGS = ("-O2",)
 
 
 def cache_dir() -> Path:
@@ -33,6 +39,33 @@ def cache_dir() -> Path:
 def find_compiler() -> str | None:
     """The C compiler to use: ``$CC``, else gcc, else cc; None when there is none."""
     return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+
+
+def processor() -> str:
+    """A description of this processor for cache keys (model name and feature flags)."""
+    lines = []
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith(("model name", "flags")) and line not in lines:
+                    lines.append(line)
+                if len(lines) == 2:
+                    break
+    except OSError:
+        pass
+    return platform.machine() + "".join(lines)
+
+
+def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> str | None:
+    """Compile ``source`` into ``lib`` atomically; None on success, else the compiler's error."""
+    partial = lib.with_suffix(f".{os.getpid()}.tmp")
+    cmd = [compiler, *flags, "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        partial.unlink(missing_ok=True)
+        return result.stderr[-2000:]
+    os.replace(partial, lib)
+    return None
 
 
 def compile_function(fn: ca.Function) -> ca.Function:
@@ -51,16 +84,13 @@ def compile_function(fn: ca.Function) -> ca.Function:
         gen.add(fn)
         source = Path(gen.generate(tmp + os.sep))
         code = source.read_text()
-        key = hashlib.sha256("\n".join([code, compiler, *CFLAGS, ca.__version__])
-                             .encode()).hexdigest()[:20]
-        lib = cache_dir() / f"{name}_{key}.so"
-        if not lib.exists():
-            partial = lib.with_suffix(f".{os.getpid()}.tmp")
-            cmd = [compiler, *CFLAGS, str(source), "-o", str(partial), "-lm"]
-            result = subprocess.run(cmd, capture_output=True, text=True)
-            if result.returncode != 0:
-                warnings.warn(f"compiling {name} failed, using the virtual machine: "
-                              f"{result.stderr[-2000:]}", RuntimeWarning, stacklevel=2)
-                return fn
-            os.replace(partial, lib)
-    return ca.external(name, str(lib))
+        for flags in (FAST_FLAGS, PORTABLE_FLAGS):
+            key = hashlib.sha256("\n".join([code, compiler, *flags, ca.__version__, processor()])
+                                 .encode()).hexdigest()[:20]
+            lib = cache_dir() / f"{name}_{key}.so"
+            error = None if lib.exists() else _build(compiler, flags, source, lib)
+            if error is None:
+                return ca.external(name, str(lib))
+    warnings.warn(f"compiling {name} failed, using the virtual machine: {error}",
+                  RuntimeWarning, stacklevel=2)
+    return fn

@@ -25,6 +25,7 @@ from trajopt.robot import Robot
 from trajopt.spatial import axis_rotation, inverse_sym3, skew
 
 BASES = ("floating", "fixed")
+SYM_INDEX = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 AXIS_OF = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
            "JointModelRZ": (0.0, 0.0, 1.0)}
 
@@ -52,6 +53,18 @@ def constant(values: np.ndarray) -> ca.DM:
     for target in (0.0, 1.0, -1.0):
         arr[np.abs(arr - target) < 1e-12] = target
     return ca.sparsify(ca.DM(arr))
+
+
+def rotated_inertia(rot: ca.SX, inertia: np.ndarray) -> list[ca.SX]:
+    """The six upper entries (00, 11, 22, 01, 02, 12) of R I Rᵀ."""
+    m = rot @ constant(inertia)
+    return [ca.dot(m[i, :].T, rot[j, :].T) for i, j in SYM_INDEX]
+
+
+def symmetric(upper: list[ca.SX]) -> ca.SX:
+    """The symmetric 3×3 matrix of its upper entries (00, 11, 22, 01, 02, 12)."""
+    a, b, c, d, e, f = upper
+    return ca.vertcat(ca.horzcat(a, d, e), ca.horzcat(d, b, f), ca.horzcat(e, f, c))
 
 
 def joint_axis(model: pin.Model, i: int) -> np.ndarray:
@@ -136,13 +149,17 @@ class FreeFloatingModel:
                              np.array(inertia.inertia))
         links = [bodies[i] for i in range(1, model.njoints)]
         c = sum((b.mass * b.com for b in links), ca.SX.zeros(3)) / self.mass
-        locked = ca.SX.zeros(3, 3)
+        upper = [0] * 6  # Ĩ is symmetric: accumulate its entries 00, 11, 22, 01, 02, 12
         h = ca.SX.zeros(3)
         for b in links:
-            i_world = b.rot @ constant(b.inertia) @ b.rot.T
-            d = skew(b.com - c)
-            locked += i_world + b.mass * (d.T @ d)
-            h += i_world @ b.omega + b.mass * (d @ b.vel_com)
+            i_world = rotated_inertia(b.rot, b.inertia)
+            d = b.com - c
+            dx, dy, dz = d[0], d[1], d[2]
+            shift = [dy * dy + dz * dz, dx * dx + dz * dz, dx * dx + dy * dy,
+                     -dx * dy, -dx * dz, -dy * dz]
+            upper = [u + i + b.mass * s for u, i, s in zip(upper, i_world, shift, strict=True)]
+            h += symmetric(i_world) @ b.omega + b.mass * ca.cross(d, b.vel_com)
+        locked = symmetric(upper)
         coupling = ca.jacobian(h, rate)
         vel_c = sum((b.mass * b.vel_com for b in links), ca.SX.zeros(3)) / self.mass
         j_c = ca.jacobian(vel_c, rate)

@@ -22,6 +22,7 @@ import os
 import casadi as ca
 import numpy as np
 
+from trajopt.batch import BatchedFunction
 from trajopt.bezier import bernstein, derivative_basis
 from trajopt.codegen import compile_function
 from trajopt.kinematics import FreeFloatingModel
@@ -78,29 +79,35 @@ class Rollout:
         self.model, self.degree, self.steps = model, int(degree), int(steps)
         self.threads = threads or os.cpu_count() or 1
         self.tau = np.linspace(0.0, 1.0, steps + 1)
+        self.poses = pose_kernel(model)
         self.function = self._build()
         self._compiled: ca.Function | None = None
-        self._batched: dict[int, ca.Function] = {}
+        self._batched: dict[bool, BatchedFunction] = {}
 
-    def _build(self) -> ca.Function:
-        n_j, n, steps = self.model.n, self.degree, self.steps
+    def attitude(self, p: ca.MX) -> dict[str, ca.MX]:
+        """MX expressions for control points ``p``: at the N+1 nodes ``theta``, ``dtheta``,
+        ``omega`` and ``quat``, plus ``r_g`` (the fixed system CoM in Σ_I)."""
+        n, steps = self.degree, self.steps
         stages = np.linspace(0.0, 1.0, 2 * steps + 1)
-        p = ca.MX.sym("P", n_j, n + 1)
         theta = ca.mtimes(p, ca.DM(bernstein(n, stages)))
         dtheta = ca.mtimes(p, ca.DM(derivative_basis(n, stages, 1)))
         omega = self.model.base_omega.map(2 * steps + 1)(theta, dtheta)
         q0 = ca.DM([1.0, 0.0, 0.0, 0.0])
         quats = rk4_step(steps).mapaccum("rk4", steps)(
             q0, omega[:, 0:2 * steps:2], omega[:, 1:2 * steps:2], omega[:, 2::2])
-        quat = ca.horzcat(q0, quats)
         nodes = slice(0, 2 * steps + 1, 2)
-        r_g = self.model.system_com(p[:, 0])
-        base_pos, ee_pos, ee_rot = pose_kernel(self.model).map(steps + 1)(
-            theta[:, nodes], quat, ca.repmat(r_g, 1, steps + 1))
-        name = f"rollout_{self.model.robot.name}_{self.model.base}_n{n}_N{steps}"
-        return ca.Function(name, [p], [theta[:, nodes], dtheta[:, nodes], quat,
-                                       omega[:, nodes], base_pos, ee_pos, ee_rot],
-                           ["P"], list(OUTPUTS))
+        return {"theta": theta[:, nodes], "dtheta": dtheta[:, nodes], "omega": omega[:, nodes],
+                "quat": ca.horzcat(q0, quats), "r_g": self.model.system_com(p[:, 0])}
+
+    def _build(self) -> ca.Function:
+        p = ca.MX.sym("P", self.model.n, self.degree + 1)
+        a = self.attitude(p)
+        k = self.steps + 1
+        base_pos, ee_pos, ee_rot = self.poses.map(k)(a["theta"], a["quat"],
+                                                     ca.repmat(a["r_g"], 1, k))
+        name = f"rollout_{self.model.robot.name}_{self.model.base}_n{self.degree}_N{self.steps}"
+        return ca.Function(name, [p], [a["theta"], a["dtheta"], a["quat"], a["omega"],
+                                       base_pos, ee_pos, ee_rot], ["P"], list(OUTPUTS))
 
     @property
     def compiled(self) -> ca.Function:
@@ -109,34 +116,19 @@ class Rollout:
             self._compiled = compile_function(self.function)
         return self._compiled
 
-    def _batch(self, m: int, compiled: bool) -> tuple:
-        """A threaded map over m curves, bound once to numpy buffers (no per-call conversion)."""
-        key = (m, compiled)
-        if key not in self._batched:
-            fn = self.compiled if compiled else self.function
-            batched = fn.map(m, "thread", self.threads) if m > 1 else fn
-            buffer, run = batched.buffer()
-            arg = np.zeros(batched.nnz_in(0))
-            res = [np.zeros(batched.nnz_out(i)) for i in range(batched.n_out())]
-            buffer.set_arg(0, memoryview(arg))
-            for i, r in enumerate(res):
-                buffer.set_res(i, memoryview(r))
-            self._batched[key] = (buffer, run, arg, res)
-        return self._batched[key]
-
     def evaluate(self, control_points: np.ndarray, compiled: bool = True) -> dict[str, np.ndarray]:
         """Roll out a batch of control points (m, n_joints, n+1) in one threaded call.
 
         Returns every output of :attr:`function` as an array of shape (m, K, rows).
         ``compiled=False`` runs CasADi's virtual machine instead of the generated code.
         """
+        if compiled not in self._batched:
+            fn = self.compiled if compiled else self.function
+            self._batched[compiled] = BatchedFunction(fn, self.threads)
         p = np.asarray(control_points, dtype=float)
-        m = p.shape[0]
-        _, run, arg, res = self._batch(m, compiled)
-        arg[:] = p.transpose(0, 2, 1).ravel()  # column-major (n_joints × m(n+1)) matrix
-        run()
-        k = self.steps + 1
-        return {name: r.reshape(m, k, -1).copy() for name, r in zip(OUTPUTS, res, strict=True)}
+        m, k = p.shape[0], self.steps + 1
+        out = self._batched[compiled](p.transpose(0, 2, 1).reshape(m, -1))
+        return {name: r.reshape(m, k, -1) for name, r in zip(OUTPUTS, out, strict=True)}
 
     def trajectory(self, control_points: np.ndarray, tf: float) -> Trajectory:
         """The :class:`Trajectory` of one curve executed in ``tf`` seconds, at the N+1 nodes."""

@@ -1,0 +1,46 @@
+"""Evaluate a CasADi Function on a batch in one threaded call, with no per-call conversion."""
+
+from __future__ import annotations
+
+import os
+
+import casadi as ca
+import numpy as np
+
+
+class BatchedFunction:
+    """``fn`` mapped over batches, bound once per batch size to numpy buffers.
+
+    Each argument is passed as an (m, nnz) array whose rows are the column-major nonzeros of one
+    input; each result comes back as an (m, nnz) array, a fresh copy. Inputs must be dense.
+
+    Args:
+        fn: the Function of one sample (compiled or not).
+        threads: threads of the map (default: the number of CPUs).
+    """
+
+    def __init__(self, fn: ca.Function, threads: int | None = None) -> None:
+        self.fn = fn
+        self.threads = threads or os.cpu_count() or 1
+        self._bound: dict[int, tuple] = {}
+
+    def _bind(self, m: int) -> tuple:
+        if m not in self._bound:
+            mapped = self.fn.map(m, "thread", self.threads) if m > 1 else self.fn
+            buffer, run = mapped.buffer()
+            args = [np.zeros(mapped.nnz_in(i)) for i in range(mapped.n_in())]
+            res = [np.zeros(mapped.nnz_out(i)) for i in range(mapped.n_out())]
+            for i, a in enumerate(args):
+                buffer.set_arg(i, memoryview(a))
+            for i, r in enumerate(res):
+                buffer.set_res(i, memoryview(r))
+            self._bound[m] = (buffer, run, args, res)  # the buffer must outlive its arrays' use
+        return self._bound[m]
+
+    def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
+        m = inputs[0].shape[0]
+        _, run, args, res = self._bind(m)
+        for a, x in zip(args, inputs, strict=True):
+            a[:] = np.asarray(x, dtype=float).reshape(-1)
+        run()
+        return [r.reshape(m, -1).copy() for r in res]

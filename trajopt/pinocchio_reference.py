@@ -77,13 +77,11 @@ def ee_poses(robot: Robot, theta: np.ndarray, quat: np.ndarray,
     return (np.array([f.translation for f in frames]), np.array([f.rotation for f in frames]))
 
 
-def rollout_loop(robot: Robot, control_points: np.ndarray, steps: int) -> dict[str, np.ndarray]:
-    """The rollout of :mod:`trajopt.rollout` as a Python loop over Pinocchio calls.
+def attitude_loop(robot: Robot, control_points: np.ndarray, steps: int) -> np.ndarray:
+    """Base quaternions (N+1, 4) at the nodes of the RK4 rollout in τ, by a Python loop.
 
-    Same scheme (renormalised RK4 in τ over ``steps`` steps, ω_b at the 2N+1 stage times), but
-    every twist comes from Pinocchio's centroidal map and every pose from its forward kinematics:
-    the independent reference of the tests and the baseline of the benchmarks. Returns ``quat``
-    (N+1, 4), ``base_pos`` (N+1, 3), ``ee_pos`` (N+1, n_arms, 3) and ``ee_rot`` at the nodes.
+    Same scheme as :mod:`trajopt.rollout` (renormalised RK4 over ``steps`` steps, ω_b at the
+    2N+1 stage times), but every twist comes from Pinocchio's centroidal map.
     """
     p = np.asarray(control_points, dtype=float)
     degree = p.shape[1] - 1
@@ -106,14 +104,28 @@ def rollout_loop(robot: Robot, control_points: np.ndarray, steps: int) -> dict[s
         k4 = rate(q + h * k3, w1)
         q_next = q + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         quats.append(q_next / np.linalg.norm(q_next))
+    return np.array(quats)
+
+
+def rollout_loop(robot: Robot, control_points: np.ndarray, steps: int) -> dict[str, np.ndarray]:
+    """The rollout of :mod:`trajopt.rollout` as a Python loop over Pinocchio calls.
+
+    :func:`attitude_loop`, then base positions from the fixed CoM and end-effector poses from
+    Pinocchio's forward kinematics: the independent reference of the tests and the baseline of
+    the benchmarks. Returns ``quat`` (N+1, 4), ``base_pos`` (N+1, 3), ``ee_pos``
+    (N+1, n_arms, 3) and ``ee_rot`` at the nodes.
+    """
+    p = np.asarray(control_points, dtype=float)
+    quats = attitude_loop(robot, p, steps)
+    theta = (p @ derivative_basis(p.shape[1] - 1, np.linspace(0.0, 1.0, steps + 1), 0)).T
     r_g = pin.centerOfMass(robot.model, robot.data, robot.configuration(theta[0]))
     base, ee_pos, ee_rot = [], [], []
-    for k, q in enumerate(quats):
-        base.append(base_pose_from_com(robot, theta[2 * k], q, r_g))
-        pos, rot = ee_poses(robot, theta[2 * k], q, base[-1])
+    for th, q in zip(theta, quats, strict=True):
+        base.append(base_pose_from_com(robot, th, q, r_g))
+        pos, rot = ee_poses(robot, th, q, base[-1])
         ee_pos.append(pos)
         ee_rot.append(rot)
-    return {"quat": np.array(quats), "base_pos": np.array(base), "ee_pos": np.array(ee_pos),
+    return {"quat": quats, "base_pos": np.array(base), "ee_pos": np.array(ee_pos),
             "ee_rot": np.array(ee_rot)}
 
 
@@ -162,3 +174,45 @@ def replay_dynamics(robot: Robot, motion: JointMotion, tf: float, theta0: np.nda
     ee_pos, ee_rot = ee_poses(robot, y[7:7 + n], quat, y[:3])
     return {"theta": y[7:7 + n], "base_quat": quat, "base_pos": y[:3], "ee_pos": ee_pos,
             "ee_rot": ee_rot}
+
+
+def capsule_geometry(robot: Robot, links: tuple[int, ...], radius: float,
+                     box_half: tuple[float, float, float]) -> pin.GeometryModel:
+    """Pinocchio/coal collision geometry: a capsule around each checked link, the base box.
+
+    Link k of an arm spans its joint and the next joint (or the end effector). The collision
+    pairs are in the order of :func:`trajopt.distance.capsule_pairs`.
+    """
+    import coal
+
+    from trajopt.distance import capsule_pairs
+
+    model = robot.model
+    geom = pin.GeometryModel()
+    ids: dict = {}
+    for a, arm in enumerate(robot.arms):
+        tips = [model.jointPlacements[j + 2].translation for j in arm.joints[1:]]
+        tips.append(model.frames[arm.ee_frame].placement.translation)
+        for k in links:
+            tip = np.asarray(tips[k - 1], dtype=float)
+            length = float(np.linalg.norm(tip))
+            axis = np.cross([0.0, 0.0, 1.0], tip / length)
+            angle = np.arctan2(np.linalg.norm(axis), tip[2] / length)
+            rot = pin.exp3(axis / max(np.linalg.norm(axis), 1e-300) * angle) \
+                if np.linalg.norm(axis) > 1e-12 else np.eye(3)
+            placement = pin.SE3(rot, tip / 2)
+            ids[(a, k)] = geom.addGeometryObject(pin.GeometryObject(
+                f"{arm.name}{k}", arm.joints[k - 1] + 2, placement,
+                coal.Capsule(radius, length)))
+    ids[None] = geom.addGeometryObject(pin.GeometryObject(
+        "base", 1, pin.SE3.Identity(), coal.Box(*(2 * np.asarray(box_half)))))
+    for first, second in capsule_pairs(len(robot.arms), links):
+        geom.addCollisionPair(pin.CollisionPair(ids[first], ids[second]))
+    return geom
+
+
+def capsule_clearances(robot: Robot, geom: pin.GeometryModel, theta: np.ndarray) -> np.ndarray:
+    """Clearance (m) of every collision pair of ``geom`` at joint angles θ, by coal."""
+    data = geom.createData()
+    pin.computeDistances(robot.model, robot.data, geom, data, robot.configuration(theta))
+    return np.array([r.min_distance for r in data.distanceResults])

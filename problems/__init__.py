@@ -1,1 +1,28 @@
-"""Robots and planning problems."""
+"""Planning problems: the scenarios of SPEC §4 and problems from plain Python functions.
+
+>>> import problems
+>>> p = problems.get("dual_arm_reach")
+>>> F, G = p.evaluate(p.lower[None, :])
+"""
+
+from __future__ import annotations
+
+from problems.catalog import SCENARIOS
+from problems.problem import FunctionProblem, Problem, from_functions
+from problems.scenario import NLP, ScenarioProblem
+
+__all__ = ["NLP", "FunctionProblem", "Problem", "ScenarioProblem", "from_functions", "get",
+           "names"]
+
+
+def names() -> list[str]:
+    """Names of the scenarios."""
+    return list(SCENARIOS)
+
+
+def get(name: str, **options) -> ScenarioProblem:
+    """The scenario ``name`` as a problem; ``options`` as in :class:`problems.options.Options`
+    (e.g. ``base="fixed"``, ``formulation="penalty"``, ``degree=8``, ``steps=100``)."""
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown scenario {name!r}; valid scenarios: {names()}")
+    return ScenarioProblem(SCENARIOS[name], **options)

@@ -1,0 +1,122 @@
+"""The optimisation problem interface shared by every solver (SPEC §8).
+
+A problem is a box [lower, upper] of ``n_var`` variables, a batched objective F and ``n_con``
+inequality constraints G, feasible where G ≤ 0. Solvers never look further than this, so a
+trajectory scenario and a textbook benchmark are interchangeable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+
+class Problem:
+    """Base class: subclasses set ``name``, ``lower``, ``upper``, ``n_con`` and implement
+    :meth:`_evaluate` on a validated batch."""
+
+    name: str = "problem"
+    lower: np.ndarray
+    upper: np.ndarray
+    n_con: int = 0
+
+    @property
+    def n_var(self) -> int:
+        """Number of decision variables."""
+        return int(self.lower.size)
+
+    def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Objective F (m,) and constraints G (m, n_con), feasible where G ≤ 0, for X (m, n_var).
+
+        A single point of shape (n_var,) is accepted as a batch of one.
+        """
+        X = self.check_batch(X)
+        F, G = self._evaluate(X)
+        return np.asarray(F, dtype=float).reshape(len(X)), \
+            np.asarray(G, dtype=float).reshape(len(X), self.n_con)
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def check_batch(self, X: np.ndarray, field: str = "X") -> np.ndarray:
+        """X as a float (m, n_var) array; ValueError naming ``field`` for a bad shape or value."""
+        X = np.asarray(X, dtype=float)
+        if X.ndim == 1:
+            X = X[None, :]
+        if X.ndim != 2 or X.shape[1] != self.n_var or X.shape[0] == 0:
+            raise ValueError(f"{field} must have shape (m, {self.n_var}) with m >= 1, "
+                             f"got {X.shape}")
+        if not np.all(np.isfinite(X)):
+            bad = np.argwhere(~np.isfinite(X))[0]
+            raise ValueError(f"{field} must be finite, got {X[tuple(bad)]!r} at {tuple(bad)}")
+        return X
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r}, n_var={self.n_var}, n_con={self.n_con})"
+
+
+class FunctionProblem(Problem):
+    """A problem from vectorised Python callables; see :func:`from_functions`."""
+
+    def __init__(self, objective: Callable[[np.ndarray], np.ndarray],
+                 constraints: Callable[[np.ndarray], np.ndarray] | None,
+                 lower: np.ndarray, upper: np.ndarray, name: str = "function",
+                 n_con: int | None = None) -> None:
+        self.lower, self.upper = check_box(lower, upper)
+        if not callable(objective):
+            raise ValueError(f"objective must be callable, got {objective!r}")
+        if constraints is not None and not callable(constraints):
+            raise ValueError(f"constraints must be callable or None, got {constraints!r}")
+        self.objective, self.constraints, self.name = objective, constraints, name
+        if constraints is None:
+            self.n_con = 0
+        elif n_con is not None:
+            self.n_con = int(n_con)
+        else:
+            probe = np.asarray(constraints(((self.lower + self.upper) / 2)[None, :]))
+            if probe.ndim != 2 or probe.shape[0] != 1:
+                raise ValueError(f"constraints must map (m, n) to (m, k), got shape "
+                                 f"{probe.shape} for m = 1")
+            self.n_con = probe.shape[1]
+
+    def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        F = np.asarray(self.objective(X), dtype=float)
+        if F.shape not in ((len(X),), (len(X), 1)):
+            raise ValueError(f"objective must map (m, n) to (m,), got {F.shape} for m = {len(X)}")
+        if self.constraints is None:
+            return F, np.zeros((len(X), 0))
+        G = np.asarray(self.constraints(X), dtype=float)
+        if G.shape != (len(X), self.n_con):
+            raise ValueError(f"constraints must map (m, n) to (m, {self.n_con}), got {G.shape}")
+        return F, G
+
+
+def check_box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validated float copies of box bounds: finite, 1-D, same length, lower < upper."""
+    lo, hi = np.array(lower, dtype=float).ravel(), np.array(upper, dtype=float).ravel()
+    if lo.size == 0 or lo.shape != hi.shape:
+        raise ValueError(f"lower and upper must be non-empty and of one length, got {lo.shape} "
+                         f"and {hi.shape}")
+    for field, arr in (("lower", lo), ("upper", hi)):
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{field} must be finite, got {arr!r}")
+    if not np.all(lo < hi):
+        i = int(np.argmax(~(lo < hi)))
+        raise ValueError(f"lower must be below upper, got lower[{i}] = {lo[i]!r}, "
+                         f"upper[{i}] = {hi[i]!r}")
+    return lo, hi
+
+
+def from_functions(objective: Callable[[np.ndarray], np.ndarray],
+                   constraints: Callable[[np.ndarray], np.ndarray] | None,
+                   lower: np.ndarray, upper: np.ndarray, name: str = "function") -> Problem:
+    """A :class:`Problem` from vectorised callables.
+
+    Args:
+        objective: maps X (m, n) to F (m,).
+        constraints: maps X (m, n) to G (m, k), feasible where G ≤ 0; or None.
+        lower, upper: box bounds, shape (n,).
+        name: a label for reports.
+    """
+    return FunctionProblem(objective, constraints, lower, upper, name)

@@ -1,0 +1,47 @@
+"""PSO, then IPOPT from the swarm's best point (SPEC §6): global search, exact polish."""
+
+from __future__ import annotations
+
+import time
+
+from problems.problem import Problem
+from solvers.feasibility import better
+from solvers.ipopt import Ipopt
+from solvers.pso import ConstrainedPSO
+from solvers.result import Result
+
+
+class Hybrid:
+    """``Hybrid(pso={...}, ipopt={...}).solve(problem, seed=...)``.
+
+    Runs :class:`ConstrainedPSO` with the ``pso`` options, then :class:`Ipopt` with the
+    ``ipopt`` options from the swarm's best point, and keeps the polished point only if it is
+    strictly better by Deb's rules (like scipy's ``polish``). Both stages are in ``info``.
+    """
+
+    name = "hybrid"
+
+    def __init__(self, pso: dict | None = None, ipopt: dict | None = None) -> None:
+        for field, value in (("pso", pso), ("ipopt", ipopt)):
+            if value is not None and not isinstance(value, dict):
+                raise ValueError(f"option {field} must be a dict of options, got {value!r}")
+        self.pso = ConstrainedPSO(**(pso or {}))
+        self.ipopt = Ipopt(**(ipopt or {}))
+
+    def solve(self, problem: Problem, seed: int | None = None) -> Result:
+        """Swarm with ``seed``, then IPOPT from its best point."""
+        start = time.perf_counter()
+        swarm = self.pso.solve(problem, seed=seed)
+        polish = self.ipopt.solve(problem, x0=swarm.x)
+        kept = polish if bool(better(polish.f, polish.violation, swarm.f, swarm.violation)) \
+            else swarm
+        stage = "ipopt" if kept is polish else "pso"
+        return Result(
+            x=kept.x, f=kept.f, violation=kept.violation, feasible=kept.feasible,
+            success=kept.feasible and (kept is swarm or polish.success),
+            status=f"{swarm.status}+{polish.status}",
+            message=f"PSO: {swarm.message}; IPOPT: {polish.message}; kept the {stage} point",
+            nit=swarm.nit + polish.nit, nfev=swarm.nfev + polish.nfev,
+            wall_time=time.perf_counter() - start, seed=seed, solver=self.name,
+            history=swarm.history,
+            info={"kept": stage, "pso": swarm, "ipopt": polish})

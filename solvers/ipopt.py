@@ -1,0 +1,128 @@
+"""IPOPT through CasADi on a problem's NLP view, with exact derivatives (SPEC §6).
+
+Needs a problem with ``nlp()`` (every scenario has one): the same CasADi expressions that the
+swarm evaluates, differentiated exactly. Modes: from the problem's default guess, from a given
+x0 (warm start), or multistart from M random points. IPOPT's return status, iteration count and
+time are reported as they are; a failed solve is never dressed up as a success.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from problems.problem import Problem
+from solvers import options as opt
+from solvers.feasibility import best_index, violation
+from solvers.result import Result
+
+DEFAULTS = {
+    "hessian": "exact",
+    "max_iterations": 500,
+    "tol": 1e-8,
+    "constr_viol_tol": 1e-8,
+    "max_time": None,
+    "multistart": 1,
+    "feasibility_tol": 1e-6,
+    "print_level": 0,
+    "ipopt_options": None,
+}
+SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+class Ipopt:
+    """IPOPT; ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
+
+    Options (defaults in brackets): hessian [``"exact"`` or ``"limited-memory"``];
+    max_iterations [500] per start; tol [1e-8]; constr_viol_tol [1e-8]; max_time [None] (s, per
+    start); multistart [1] (M starts: the given x0 or the default guess first, then random
+    points drawn with the seed); feasibility_tol [1e-6] (for the result's ``feasible``);
+    print_level [0]; ipopt_options [None] (more IPOPT options, passed through).
+    """
+
+    name = "ipopt"
+
+    def __init__(self, **options) -> None:
+        o = opt.merge("Ipopt", DEFAULTS, options)
+        opt.choice("hessian", o["hessian"], ("limited-memory", "exact"))
+        opt.integer("max_iterations", o["max_iterations"], 1)
+        opt.number("tol", o["tol"])
+        opt.number("constr_viol_tol", o["constr_viol_tol"])
+        opt.number("max_time", o["max_time"], optional=True)
+        opt.integer("multistart", o["multistart"], 1)
+        opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
+        opt.integer("print_level", o["print_level"], 0)
+        if o["ipopt_options"] is not None and not isinstance(o["ipopt_options"], dict):
+            raise ValueError(f"option ipopt_options must be a dict, got {o['ipopt_options']!r}")
+        self.options = o
+        self._solvers: dict[int, tuple] = {}
+
+    def _solver(self, problem: Problem) -> tuple:
+        """The nlpsol of a problem, built once per problem object."""
+        key = id(problem)
+        if key not in self._solvers:
+            if not hasattr(problem, "nlp"):
+                raise ValueError(f"Ipopt needs a problem with an NLP view (nlp()); "
+                                 f"{problem!r} has none")
+            nlp = problem.nlp()
+            o = self.options
+            ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
+                     "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
+                     "hessian_approximation": o["hessian"], "sb": "yes"}
+            if o["max_time"] is not None:
+                ipopt["max_wall_time"] = float(o["max_time"])
+            ipopt.update(o["ipopt_options"] or {})
+            solver = ca.nlpsol(f"ipopt_{problem.name}", "ipopt",
+                               {"x": nlp.z, "f": nlp.f, "g": nlp.g},
+                               {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
+            self._solvers[key] = (problem, nlp, solver)
+        return self._solvers[key][1:]
+
+    def solve(self, problem: Problem, x0: np.ndarray | None = None,
+              seed: int | None = None) -> Result:
+        """Minimise ``problem`` from x0 (default: the problem's default guess), then from
+        ``multistart − 1`` random points; returns the best start by Deb's rules."""
+        start = time.perf_counter()
+        nlp, solver = self._solver(problem)
+        if x0 is None:
+            x0 = problem.default_guess() if hasattr(problem, "default_guess") else \
+                (problem.lower + problem.upper) / 2
+        starts = [problem.check_batch(x0, "x0")[0]]
+        rng = np.random.default_rng(seed)
+        starts += list(rng.uniform(problem.lower, problem.upper,
+                                   size=(self.options["multistart"] - 1, problem.n_var)))
+        runs = [self._run(problem, nlp, solver, x) for x in starts]
+        i = best_index([r["f"] for r in runs], [r["violation"] for r in runs])
+        best = runs[i]
+        feasible = best["violation"] == 0
+        nfev = sum(r["nfev"] for r in runs)
+        return Result(
+            x=best["x"], f=best["f"], violation=best["violation"], feasible=feasible,
+            success=feasible and best["status"] in SUCCEEDED, status=best["status"],
+            message=f"IPOPT: {best['status']} after {best['iterations']} iterations"
+            + ("" if feasible else f"; infeasible (violation {best['violation']:.3g})"),
+            nit=sum(r["iterations"] for r in runs), nfev=nfev,
+            wall_time=time.perf_counter() - start, seed=seed, solver=self.name,
+            history={"f": np.array([r["f"] for r in runs]),
+                     "violation": np.array([r["violation"] for r in runs])},
+            info={"starts": [{k: r[k] for k in ("status", "iterations", "f", "violation",
+                                                 "time")} for r in runs],
+                  "best_start": i})
+
+    def _run(self, problem: Problem, nlp, solver, x0: np.ndarray) -> dict:
+        tf = problem.execution_time(x0) if hasattr(problem, "execution_time") else None
+        z0 = np.clip(nlp.to_z(x0, tf), nlp.lbz, nlp.ubz)
+        t = time.perf_counter()
+        sol = solver(x0=z0, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
+        stats = solver.stats()
+        x = np.clip(nlp.from_z(np.array(sol["x"]).ravel()), problem.lower, problem.upper)
+        F, G = problem.evaluate(x)
+        v = float(violation(G, tol=self.options["feasibility_tol"])[0])
+        calls = sum(int(stats.get(k, 0)) for k in ("n_call_nlp_f", "n_call_nlp_g",
+                                                   "n_call_nlp_grad_f", "n_call_nlp_jac_g",
+                                                   "n_call_nlp_hess_l"))
+        return {"x": x, "f": float(F[0]), "violation": v, "status": stats["return_status"],
+                "iterations": int(stats.get("iter_count", 0)), "nfev": calls,
+                "time": time.perf_counter() - t}

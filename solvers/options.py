@@ -1,0 +1,40 @@
+"""Validation of solver options: errors name the option and the value, before any work."""
+
+from __future__ import annotations
+
+import math
+
+
+def merge(solver: str, defaults: dict, given: dict) -> dict:
+    """``defaults`` updated by ``given``; unknown names raise a ValueError listing valid ones."""
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ValueError(f"unknown {solver} option(s) {unknown}; valid options: "
+                         f"{sorted(defaults)}")
+    return {**defaults, **given}
+
+
+def integer(name: str, value, minimum: int, optional: bool = False) -> None:
+    """``value`` is an int ≥ ``minimum`` (or None when ``optional``)."""
+    if optional and value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"option {name} must be an integer >= {minimum}, got {value!r}")
+
+
+def number(name: str, value, minimum: float = 0.0, strict: bool = True,
+           optional: bool = False, maximum: float = math.inf) -> None:
+    """``value`` is a finite real above (or at, when not ``strict``) ``minimum``."""
+    if optional and value is None:
+        return
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or value < minimum or (strict and value == minimum) or value > maximum:
+        bound = f"> {minimum}" if strict else f">= {minimum}"
+        upper = f" and <= {maximum}" if math.isfinite(maximum) else ""
+        raise ValueError(f"option {name} must be a finite number {bound}{upper}, got {value!r}")
+
+
+def choice(name: str, value, valid: tuple[str, ...]) -> None:
+    """``value`` is one of ``valid``."""
+    if value not in valid:
+        raise ValueError(f"option {name} must be one of {list(valid)}, got {value!r}")

@@ -1,0 +1,51 @@
+"""One result type for every solver, in the spirit of scipy's OptimizeResult."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Result:
+    """The outcome of one solve.
+
+    Attributes:
+        x: best point found, shape (n_var,).
+        f: its objective F.
+        violation: its total scaled constraint violation V (0 when feasible).
+        feasible: V ≤ the solver's feasibility tolerance.
+        success: the solver ended normally and ``x`` is feasible (False whenever it is not).
+        status: a short code: ``"max_iterations"``, ``"max_evaluations"``, ``"max_time"``,
+            ``"target"``, ``"stall"``, ``"callback"``, ``"interrupted"``, or IPOPT's return status.
+        message: one line for people.
+        nit: iterations.
+        nfev: problem evaluations (rows of X passed to ``evaluate``, or NLP function calls).
+        wall_time: seconds.
+        seed: the seed of the run (None for a deterministic solver).
+        solver: the solver's name.
+        history: per-iteration arrays (names depend on the solver: ``f``, ``violation``, ``w``,
+            ``success_rate``, ``nfev`` for the PSO).
+        info: solver-specific extras (IPOPT statistics, the stages of a hybrid run).
+    """
+
+    x: np.ndarray
+    f: float
+    violation: float
+    feasible: bool
+    success: bool
+    status: str
+    message: str
+    nit: int
+    nfev: int
+    wall_time: float
+    seed: int | None
+    solver: str
+    history: dict[str, np.ndarray] = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return (f"Result(solver={self.solver!r}, f={self.f:.6g}, violation={self.violation:.3g}, "
+                f"success={self.success}, status={self.status!r}, nit={self.nit}, "
+                f"nfev={self.nfev}, wall_time={self.wall_time:.2f})")

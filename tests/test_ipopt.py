@@ -1,0 +1,70 @@
+"""IPOPT on the scenarios' NLP view: exact derivatives, and the PSO → IPOPT hybrid."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import problems
+from solvers import ConstrainedPSO, Hybrid, Ipopt
+
+OPTIMUM = Path(__file__).resolve().parents[1] / "results" / "planar_reach_optimum.json"
+
+
+def test_nlp_derivatives_match_finite_differences():
+    p = problems.get("dual_arm_reach")
+    nlp = p.nlp()
+    grad = ca.Function("nlp_derivatives", [nlp.z],
+                       [nlp.f, nlp.g, ca.gradient(nlp.f, nlp.z), ca.jacobian(nlp.g, nlp.z)])
+    rng = np.random.default_rng(5)
+    x = np.clip(p.default_guess() + rng.normal(size=p.n_var) * 0.05, p.lower, p.upper)
+    z = nlp.to_z(x, p.execution_time(x) * 1.2)
+    _, _, g_f, j_g = (np.array(a) for a in grad(z))
+    h = 1e-6
+    for i in rng.choice(z.size, size=10, replace=False):
+        step = np.zeros(z.size)
+        step[i] = h
+        plus, minus = grad(z + step), grad(z - step)
+        fd_f = (float(plus[0]) - float(minus[0])) / (2 * h)
+        fd_g = (np.array(plus[1]) - np.array(minus[1])).ravel() / (2 * h)
+        assert g_f[i, 0] == pytest.approx(fd_f, rel=1e-5, abs=1e-9)
+        np.testing.assert_allclose(j_g[:, i], fd_g, rtol=1e-5, atol=1e-5 * max(1.0, np.abs(
+            j_g[:, i]).max()))
+
+
+def test_hybrid_single_arm_reach_succeeds():
+    p = problems.get("single_arm_reach")
+    r = Hybrid(pso={"max_evaluations": 8000, "max_iterations": 10**6}).solve(p, seed=0)
+    polish = r.info["ipopt"]
+    assert polish.status == "Solve_Succeeded"
+    assert r.info["kept"] == "ipopt" and r.f < r.info["pso"].f
+    assert p.metrics(r.x, torques=False)["success"]
+
+
+def test_ipopt_on_planar_reach_reaches_the_grid_optimum():
+    reference = json.loads(OPTIMUM.read_text())
+    p = problems.get("planar_reach")
+    r = Ipopt().solve(p, x0=np.array(reference["x"]) + 0.01)
+    assert r.success and r.f == pytest.approx(reference["f"], rel=1e-6)
+
+
+def test_ipopt_reports_failure_honestly():
+    p = problems.get("planar_reach")
+    r = Ipopt(max_iterations=2).solve(p)
+    assert not r.success and r.status == "Maximum_Iterations_Exceeded"
+    assert "Maximum_Iterations_Exceeded" in r.message
+
+
+@pytest.mark.slow
+def test_pso_reaches_the_planar_optimum_in_most_seeds():
+    reference = json.loads(OPTIMUM.read_text())["f"]
+    p = problems.get("planar_reach")
+    hits = 0
+    for seed in range(20):
+        r = ConstrainedPSO(max_iterations=10**9, max_evaluations=200_000).solve(p, seed=seed)
+        hits += r.feasible and (r.f - reference) / reference <= 1e-3
+    assert hits >= 18

@@ -29,9 +29,12 @@ class Problem:
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Objective F (m,) and constraints G (m, n_con), feasible where G ≤ 0, for X (m, n_var).
 
-        A single point of shape (n_var,) is accepted as a batch of one.
+        A single point of shape (n_var,) is accepted as a batch of one; an empty batch gives
+        empty results.
         """
-        X = self.check_batch(X)
+        X = self.check_batch(X, allow_empty=True)
+        if len(X) == 0:
+            return np.zeros(0), np.zeros((0, self.n_con))
         F, G = self._evaluate(X)
         return np.asarray(F, dtype=float).reshape(len(X)), \
             np.asarray(G, dtype=float).reshape(len(X), self.n_con)
@@ -39,13 +42,15 @@ class Problem:
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
-    def check_batch(self, X: np.ndarray, field: str = "X") -> np.ndarray:
+    def check_batch(self, X: np.ndarray, field: str = "X",
+                    allow_empty: bool = False) -> np.ndarray:
         """X as a float (m, n_var) array; ValueError naming ``field`` for a bad shape or value."""
         X = np.asarray(X, dtype=float)
         if X.ndim == 1:
             X = X[None, :]
-        if X.ndim != 2 or X.shape[1] != self.n_var or X.shape[0] == 0:
-            raise ValueError(f"{field} must have shape (m, {self.n_var}) with m >= 1, "
+        if X.ndim != 2 or X.shape[1] != self.n_var or (X.shape[0] == 0 and not allow_empty):
+            minimum = 0 if allow_empty else 1
+            raise ValueError(f"{field} must have shape (m, {self.n_var}) with m >= {minimum}, "
                              f"got {X.shape}")
         if not np.all(np.isfinite(X)):
             bad = np.argwhere(~np.isfinite(X))[0]

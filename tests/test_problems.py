@@ -230,3 +230,5 @@ def test_bad_input():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         p.evaluate(p.lower)  # a single point is a batch of one
+    F, G = p.evaluate(np.zeros((0, 4)))  # an empty batch
+    assert F.shape == (0,) and G.shape == (0, p.n_con)

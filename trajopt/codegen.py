@@ -26,6 +26,7 @@ import platformdirs
 
 FAST_FLAGS = ("-O2", "-march=native", "-ffinite-math-only", "-fno-signed-zeros")
 PORTABLE_FLAGS = ("-O2",)
+LARGE_FLAGS = ("-O1",)  # for megabytes of derivative code: -O2 takes minutes longer to build
 
 
 def cache_dir() -> Path:
@@ -68,10 +69,11 @@ def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> st
     return None
 
 
-def compile_function(fn: ca.Function) -> ca.Function:
+def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS) -> ca.Function:
     """``fn`` as a compiled external Function, or ``fn`` itself when no compiler is found.
 
-    Compilation happens once per distinct source; later calls load the cached library.
+    Compilation happens once per distinct source; later calls load the cached library. If the
+    build fails with ``flags`` it is retried with the portable ``-O2``, then left to the VM.
     """
     compiler = find_compiler()
     if compiler is None:
@@ -84,11 +86,11 @@ def compile_function(fn: ca.Function) -> ca.Function:
         gen.add(fn)
         source = Path(gen.generate(tmp + os.sep))
         code = source.read_text()
-        for flags in (FAST_FLAGS, PORTABLE_FLAGS):
-            key = hashlib.sha256("\n".join([code, compiler, *flags, ca.__version__, processor()])
-                                 .encode()).hexdigest()[:20]
+        for attempt in (flags, PORTABLE_FLAGS):
+            key = hashlib.sha256("\n".join([code, compiler, *attempt, ca.__version__,
+                                            processor()]).encode()).hexdigest()[:20]
             lib = cache_dir() / f"{name}_{key}.so"
-            error = None if lib.exists() else _build(compiler, flags, source, lib)
+            error = None if lib.exists() else _build(compiler, attempt, source, lib)
             if error is None:
                 return ca.external(name, str(lib))
     warnings.warn(f"compiling {name} failed, using the virtual machine: {error}",

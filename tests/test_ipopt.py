@@ -68,3 +68,16 @@ def test_pso_reaches_the_planar_optimum_in_most_seeds():
         r = ConstrainedPSO(max_iterations=10**9, max_evaluations=200_000).solve(p, seed=seed)
         hits += r.feasible and (r.f - reference) / reference <= 1e-3
     assert hits >= 18
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["dual_arm_reach", "dual_arm_capture"])
+def test_hybrid_succeeds_on_the_dual_arm_scenarios(name):
+    """From the PSO's best point IPOPT converges to a SPEC §4 success (a first run also builds
+    the problem's compiled derivatives: a few minutes)."""
+    p = problems.get(name)
+    r = Hybrid(pso={"max_evaluations": 12_000, "max_iterations": 10**9},
+               ipopt={"max_iterations": 1000}).solve(p, seed=0)
+    assert r.info["ipopt"].status == "Solve_Succeeded"
+    assert r.info["kept"] == "ipopt"
+    assert p.metrics(r.x, torques=False)["success"]

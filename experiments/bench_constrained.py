@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from experiments.report import write_table
 from problems.benchmarks import BENCHMARKS
 from solvers import ConstrainedPSO
 
@@ -54,12 +55,10 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     with ProcessPoolExecutor(args.jobs) as pool:
         runs = pd.DataFrame(pool.map(run, *zip(*jobs, strict=True)))
     result = table(runs)
-    args.out.mkdir(parents=True, exist_ok=True)
-    result.to_csv(args.out / "pso_benchmarks.csv", index=False)
-    (args.out / "pso_benchmarks.md").write_text(
-        f"Constrained PSO, default options, {args.seeds} seeds, at most {args.evaluations:,} "
-        "evaluations per run; success = feasible and f − f* ≤ 1e-4·max(1, |f*|).\n\n"
-        + result.to_markdown(index=False, floatfmt=".6g") + "\n")
+    write_table(result, args.out, "pso_benchmarks",
+                f"Constrained PSO, default options, {args.seeds} seeds, at most "
+                f"{args.evaluations:,} evaluations per run; success = feasible and "
+                "f − f* ≤ 1e-4·max(1, |f*|).")
     print(result.to_string(index=False))
     print(f"problems at >= 80% success: {int(np.sum(result['success_rate'] >= 0.8))} of "
           f"{len(result)}")

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 import problems
+from experiments.report import write_table
 from solvers import ConstrainedPSO, Hybrid, Ipopt
 from solvers.feasibility import violation
 
@@ -155,11 +156,9 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
         median_wall_time_s=("wall_time", "median")).reset_index()
     args.out.mkdir(parents=True, exist_ok=True)
     runs.to_csv(args.out / "solvers_runs.csv", index=False)
-    table.to_csv(args.out / "solvers.csv", index=False)
-    (args.out / "solvers.md").write_text(
-        f"{args.seeds} seeds, {args.evaluations:,} evaluations for each stochastic solver; "
-        "objective in SI units (Φ_int in rad²); success per SPEC §4.\n\n"
-        + table.to_markdown(index=False, floatfmt=".4g") + "\n")
+    write_table(table, args.out, "solvers",
+                f"{args.seeds} seeds, {args.evaluations:,} evaluations for each stochastic "
+                "solver; objective in SI units (Φ_int in rad²); success per SPEC §4.", ".4g")
     print(table.to_string(index=False))
     return table
 

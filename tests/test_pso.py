@@ -168,3 +168,8 @@ def test_bad_options():
         Ipopt(maxiter=3)
     with pytest.raises(ValueError, match="x0 must have shape"):
         Ipopt().solve(problems.get("planar_reach"), x0=np.zeros(7))
+
+
+def test_progress_bar(capsys):
+    ConstrainedPSO(max_iterations=5, progress=True).solve(sphere(), seed=0)
+    assert "pso" in capsys.readouterr().err

@@ -18,7 +18,7 @@ import os
 import numpy as np
 
 import problems
-from experiments.bench_rollout import cpu_name, rate
+from experiments.bench_rollout import cpu_name, rate, report
 from problems.scenario import BASE_HALF, CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
 
@@ -76,13 +76,10 @@ def main(argv: list[str] | None = None) -> float:
     counter = iter(range(10**9))
     loop = rate(lambda: pinocchio_evaluation(fast, geom, X[next(counter) % args.batch]),
                 args.seconds, 1)
-    print(f"compiled CasADi, batch of {args.batch}, {fast.batched.threads} threads: "
-          f"{compiled:10.1f} rollouts/s")
-    print(f"CasADi virtual machine, batch of {args.batch}:          {machine:10.1f} rollouts/s")
-    print(f"Python loop over Pinocchio and coal:               {loop:10.1f} rollouts/s")
-    speedup = compiled / loop
-    print(f"speedup: {speedup:.0f}x")
-    return speedup
+    label = f"compiled CasADi, batch of {args.batch}, {fast.batched.threads} threads"
+    baseline = "Python loop over Pinocchio and coal"
+    return report({label: compiled, f"CasADi virtual machine, batch of {args.batch}": machine,
+                   baseline: loop}, label, baseline)
 
 
 if __name__ == "__main__":

@@ -55,6 +55,17 @@ def rate(fn, seconds: float, per_call: int) -> float:
             return calls * per_call / elapsed
 
 
+def report(rates: dict[str, float], fast: str, baseline: str) -> float:
+    """Print each path's rollouts/s, aligned, then ``speedup: <n>x`` of ``fast`` over
+    ``baseline``; returns the speedup."""
+    width = max(len(label) for label in rates) + 1
+    for label, value in rates.items():
+        print(f"{label + ':':<{width}} {value:10.1f} rollouts/s")
+    speedup = rates[fast] / rates[baseline]
+    print(f"speedup: {speedup:.0f}x")
+    return speedup
+
+
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="rollouts per batched call")
@@ -72,12 +83,12 @@ def main(argv: list[str] | None = None) -> float:
     print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, "
           f"{rollout.threads} threads; DASR-7, degree {bz.degree}, N = {args.steps}")
 
-    fast = rollout.evaluate(curves)
+    batch = rollout.evaluate(curves)
     worst = 0.0
     for i in range(min(4, args.batch)):
         loop = ref.rollout_loop(robot, curves[i], args.steps)
-        worst = max(worst, np.abs(fast["quat"][i] - loop["quat"]).max(),
-                    np.abs(fast["ee_pos"][i].reshape(loop["ee_pos"].shape)
+        worst = max(worst, np.abs(batch["quat"][i] - loop["quat"]).max(),
+                    np.abs(batch["ee_pos"][i].reshape(loop["ee_pos"].shape)
                            - loop["ee_pos"]).max())
     print(f"max difference between the two paths: {worst:.1e}")
     if worst > 1e-10:
@@ -87,11 +98,9 @@ def main(argv: list[str] | None = None) -> float:
     counter = iter(range(10**9))
     pinocchio = rate(lambda: ref.rollout_loop(robot, curves[next(counter) % args.batch],
                                               args.steps), args.seconds, 1)
-    print(f"compiled CasADi, batched over {rollout.threads} threads: {compiled:10.1f} rollouts/s")
-    print(f"Python loop over Pinocchio:                  {pinocchio:10.1f} rollouts/s")
-    speedup = compiled / pinocchio
-    print(f"speedup: {speedup:.0f}x")
-    return speedup
+    fast = f"compiled CasADi, batched over {rollout.threads} threads"
+    return report({fast: compiled, "Python loop over Pinocchio": pinocchio}, fast,
+                  "Python loop over Pinocchio")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ def pinocchio_evaluation(p: problems.ScenarioProblem, geom, x: np.ndarray) -> di
     tf = float(p.bezier.tf_rule(cp))
     quats = ref.attitude_loop(p.robot, cp, p.options.steps)
     theta_f = cp[:, -1]
-    r_g = -ref.base_pose_from_com(p.robot, cp[:, 0], np.array([1.0, 0, 0, 0]), np.zeros(3))
+    r_g = ref.system_com(p.robot, cp[:, 0])
     base = ref.base_pose_from_com(p.robot, theta_f, quats[-1], r_g)
     ee_pos, _ = ref.ee_poses(p.robot, theta_f, quats[-1], base)
     goals = p.goal_frames(tf)

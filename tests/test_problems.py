@@ -135,8 +135,8 @@ def test_trajectory_replays_through_pinocchio(rng):
 
     quat = ref.replay_kinematics(p.robot, motion, tf)
     assert rotation_angle(quat, traj.base_quat[-1]) < 1e-6
-    r_g = ref.base_pose_from_com(p.robot, traj.theta[0], np.array([1.0, 0, 0, 0]), np.zeros(3))
-    base = ref.base_pose_from_com(p.robot, motion(tf)[0], quat, -r_g)
+    r_g = ref.system_com(p.robot, traj.theta[0])
+    base = ref.base_pose_from_com(p.robot, motion(tf)[0], quat, r_g)
     ee_pos, ee_rot = ref.ee_poses(p.robot, motion(tf)[0], quat, base)
     np.testing.assert_allclose(ee_pos, traj.ee_pos[-1], atol=1e-6)
     np.testing.assert_allclose(ee_rot, traj.ee_rot[-1], atol=1e-6)

@@ -60,12 +60,16 @@ def joint_torques(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray,
     return out
 
 
+def system_com(robot: Robot, theta: np.ndarray) -> np.ndarray:
+    """System CoM c(θ) (m) in Σ_b, by Pinocchio; with the base at the origin at t = 0 it is the
+    fixed r_g in Σ_I."""
+    return pin.centerOfMass(robot.model, robot.data, robot.configuration(theta))
+
+
 def base_pose_from_com(robot: Robot, theta: np.ndarray, quat: np.ndarray,
                        r_g: np.ndarray) -> np.ndarray:
     """Base position r_b = r_g − R_b c(θ) (Σ_I) with the system CoM fixed at r_g."""
-    model, data = robot.model, robot.data
-    c = pin.centerOfMass(model, data, robot.configuration(theta))
-    return r_g - quat_to_rotation(quat) @ c
+    return r_g - quat_to_rotation(quat) @ system_com(robot, theta)
 
 
 def ee_poses(robot: Robot, theta: np.ndarray, quat: np.ndarray,
@@ -118,7 +122,7 @@ def rollout_loop(robot: Robot, control_points: np.ndarray, steps: int) -> dict[s
     p = np.asarray(control_points, dtype=float)
     quats = attitude_loop(robot, p, steps)
     theta = (p @ derivative_basis(p.shape[1] - 1, np.linspace(0.0, 1.0, steps + 1), 0)).T
-    r_g = pin.centerOfMass(robot.model, robot.data, robot.configuration(theta[0]))
+    r_g = system_com(robot, theta[0])
     base, ee_pos, ee_rot = [], [], []
     for th, q in zip(theta, quats, strict=True):
         base.append(base_pose_from_com(robot, th, q, r_g))

@@ -1,7 +1,8 @@
 """Constrained particle swarm optimisation with an adaptive inertia weight (SPEC §5).
 
 The velocity/position update is a pure function of arrays (:func:`pso_step`); "which point is
-better" is :mod:`solvers.feasibility` (Deb's rules); :class:`ConstrainedPSO` holds the loop:
+better" is :mod:`solvers.feasibility` (Deb's rules, at an ε-level); :class:`ConstrainedPSO`
+holds the loop:
 batched evaluation of the whole swarm, personal and global bests, the success-rate inertia weight
 of Nickabadi et al. (2011), stagnation handling, budgets and termination.
 """
@@ -87,13 +88,18 @@ class ConstrainedPSO:
     Options (defaults in brackets):
         swarm_size [40]; max_iterations [300]; max_evaluations [None]; max_time [None] (s);
         c1, c2 [1.49445]; w_min [0.4], w_max [0.9]; v_max [0.2] (share of the box width);
-        constraint_handling [``"feasibility"``: Deb's rules; ``"penalty"``: F + penalty_factor·V];
-        penalty_factor [1e6]; stagnation_window [20] (iterations without a better gbest before
-        the worst particle becomes a Gaussian mutation of gbest, with standard deviation
-        mutation_scale [0.1] × the spread of the pbests, and a share reseed_share [0.2] of the
-        others is re-seeded uniformly, keeping their pbests); boundary [``"clamp"`` or
-        ``"reflect"``]; target [None] (stop once a feasible f ≤ target); stall_window [None]
-        (stop after this many iterations without a better gbest); feasibility_tol [1e-6]
+        constraint_handling [``"feasibility"``: Deb's rules at an ε-level; ``"penalty"``:
+        F + penalty_factor·V]; penalty_factor [1e6]; epsilon_control [0.5] (ε starts at the
+        20th-percentile violation of the initial swarm and decays to 0 over this share of the
+        iteration budget; 0 gives plain Deb's rules throughout); epsilon_exponent [5]
+        (ε(t) = ε₀(1 − t/T_c)^exponent); mutation [True] (every iteration the worst particle
+        becomes gbest plus a Gaussian step: σ² times the pbests' covariance, plus a floor of
+        (mutation_scale [0.1] · σ · 1e-3 · width)², σ set by the 1/5 success rule);
+        stagnation_window [20] (after this many iterations without a better gbest, a share
+        reseed_share [0.2] of the particles is re-seeded uniformly, keeping their pbests);
+        boundary [``"clamp"`` or ``"reflect"``]; target [None] (stop once a feasible
+        f ≤ target); stall_window [None] (stop after this many iterations without a better
+        gbest); feasibility_tol [1e-6]
         (V at or below it counts as feasible); constraint_scale [None] (per-constraint
         divisors s_i of the violation); initial_swarm [None] (rows of starting points, the rest
         drawn uniformly); callback [None] (called with an intermediate Result after every

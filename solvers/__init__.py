@@ -6,7 +6,21 @@
 
 from solvers.hybrid import Hybrid
 from solvers.ipopt import Ipopt
+from solvers.peers import DifferentialEvolution, PymooPSO, PyswarmsPSO
 from solvers.pso import ConstrainedPSO
 from solvers.result import Result
 
-__all__ = ["ConstrainedPSO", "Hybrid", "Ipopt", "Result"]
+TYPES = {"ConstrainedPSO": ConstrainedPSO, "Ipopt": Ipopt, "Hybrid": Hybrid,
+         "pyswarms": PyswarmsPSO, "pymoo_pso": PymooPSO, "scipy_de": DifferentialEvolution}
+"""Solver classes by the type name that experiment configs use."""
+
+
+def make(kind: str, **options):
+    """The solver of type ``kind`` (a key of :data:`TYPES`) with ``options``."""
+    if kind not in TYPES:
+        raise ValueError(f"unknown solver type {kind!r}; valid types: {list(TYPES)}")
+    return TYPES[kind](**options)
+
+
+__all__ = ["TYPES", "ConstrainedPSO", "DifferentialEvolution", "Hybrid", "Ipopt", "PymooPSO",
+           "PyswarmsPSO", "Result", "make"]

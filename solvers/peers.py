@@ -1,0 +1,149 @@
+"""Peer optimisers behind the same ``solve(problem, seed) -> Result`` as ours, for comparisons.
+
+pyswarms' GlobalBestPSO on a static penalty F + penalty·V, pymoo's PSO (constraints passed as
+inequality constraints) and scipy's differential_evolution (a vectorised NonlinearConstraint).
+Each gets a budget of problem evaluations (``max_evaluations``). pyswarms and pymoo are the
+optional extra ``pip install -e ".[peers]"``; constructing a solver whose library is missing raises
+an ImportError that says so. The result's ``success`` is "feasible", as the peers report no status
+of their own.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from problems.problem import Problem
+from solvers import options as opt
+from solvers.feasibility import violation
+from solvers.result import Result
+
+
+def _require(module: str, solver: str) -> None:
+    try:
+        __import__(module)
+    except ImportError as error:
+        raise ImportError(f"solver {solver} needs the optional package {module!r}: "
+                          f"pip install -e \".[peers]\"") from error
+
+
+class _Peer:
+    """Common part: options, evaluation counting and the result."""
+
+    name = "peer"
+    DEFAULTS: dict = {"max_evaluations": 12_000, "feasibility_tol": 1e-6}
+
+    def __init__(self, **options) -> None:
+        o = opt.merge(type(self).__name__, self.DEFAULTS, options)
+        opt.integer("max_evaluations", o["max_evaluations"], 100)
+        opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
+        self.options = o
+
+    def solve(self, problem: Problem, seed: int | None = None) -> Result:
+        """Minimise ``problem`` within ``max_evaluations`` problem evaluations."""
+        start = time.perf_counter()
+        count = [0]
+
+        def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            count[0] += len(X)
+            return problem.evaluate(X)
+
+        x = np.clip(self._minimise(problem, evaluate, seed), problem.lower, problem.upper)
+        F, G = problem.evaluate(x[None, :])
+        v = float(violation(G, tol=self.options["feasibility_tol"])[0])
+        return Result(x=x, f=float(F[0]), violation=v, feasible=v == 0, success=v == 0,
+                      status="max_evaluations", message=f"{self.name}: {count[0]} evaluations",
+                      nit=0, nfev=count[0], wall_time=time.perf_counter() - start, seed=seed,
+                      solver=self.name)
+
+    def _minimise(self, problem: Problem, evaluate, seed: int | None) -> np.ndarray:
+        raise NotImplementedError
+
+
+class PyswarmsPSO(_Peer):
+    """pyswarms' GlobalBestPSO (40 particles, c1 = c2 = 1.49445, w = 0.7) on F + penalty·V."""
+
+    name = "pyswarms"
+    DEFAULTS = {**_Peer.DEFAULTS, "penalty": 1e6}
+
+    def __init__(self, **options) -> None:
+        super().__init__(**options)
+        opt.number("penalty", self.options["penalty"])
+        _require("pyswarms", "pyswarms")
+
+    def _minimise(self, problem, evaluate, seed):
+        import pyswarms
+
+        np.random.seed(seed)  # noqa: NPY002 (pyswarms draws from the global generator)
+
+        def cost(X):
+            F, G = evaluate(X)
+            return F + self.options["penalty"] * violation(G, tol=self.options["feasibility_tol"])
+
+        swarm = pyswarms.single.GlobalBestPSO(
+            n_particles=40, dimensions=problem.n_var, bounds=(problem.lower, problem.upper),
+            options={"c1": 1.49445, "c2": 1.49445, "w": 0.7})
+        _, x = swarm.optimize(cost, iters=self.options["max_evaluations"] // 40 - 1,
+                              verbose=False)
+        return np.asarray(x, dtype=float)
+
+
+class PymooPSO(_Peer):
+    """pymoo's PSO (population 40) with the constraints as inequality constraints."""
+
+    name = "pymoo_pso"
+
+    def __init__(self, **options) -> None:
+        super().__init__(**options)
+        _require("pymoo", "pymoo_pso")
+
+    def _minimise(self, problem, evaluate, seed):
+        from pymoo.algorithms.soo.nonconvex.pso import PSO
+        from pymoo.core.problem import Problem as MooProblem
+        from pymoo.optimize import minimize
+
+        class Wrapped(MooProblem):
+            def __init__(self):
+                super().__init__(n_var=problem.n_var, n_obj=1, n_ieq_constr=problem.n_con,
+                                 xl=problem.lower, xu=problem.upper)
+
+            def _evaluate(self, X, out, *args, **kwargs):
+                out["F"], out["G"] = evaluate(X)
+
+        res = minimize(Wrapped(), PSO(pop_size=40), ("n_evals", self.options["max_evaluations"]),
+                       seed=seed, verbose=False)
+        x = res.X if res.X is not None else res.pop.get("X")[0]
+        return np.atleast_2d(x)[0]
+
+
+class DifferentialEvolution(_Peer):
+    """scipy's differential_evolution (population 15·n, no polish) with a NonlinearConstraint.
+
+    scipy asks for G and then F of the same points: each row is evaluated once (memoised).
+    """
+
+    name = "scipy_de"
+
+    def _minimise(self, problem, evaluate, seed):
+        from scipy.optimize import NonlinearConstraint, differential_evolution
+
+        memo: dict = {}
+
+        def both(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            X = np.atleast_2d(X.T)
+            todo = [x for x in X if x.tobytes() not in memo]
+            if todo:
+                F, G = evaluate(np.array(todo))
+                memo.update({x.tobytes(): (f, g) for x, f, g in zip(todo, F, G, strict=True)})
+            return (np.array([memo[x.tobytes()][0] for x in X]),
+                    np.array([memo[x.tobytes()][1] for x in X]))
+
+        popsize = 15
+        generations = max(self.options["max_evaluations"] // (popsize * problem.n_var) - 1, 1)
+        res = differential_evolution(
+            lambda X: both(X)[0], list(zip(problem.lower, problem.upper, strict=True)),
+            seed=seed, constraints=NonlinearConstraint(lambda X: both(X)[1].T, -np.inf, 0.0),
+            vectorized=True, maxiter=generations, popsize=popsize, polish=False,
+            updating="deferred", tol=0)
+        return res.x

@@ -36,7 +36,9 @@ SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 class Ipopt:
-    """IPOPT; ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
+    """IPOPT with exact derivatives, from the default guess, a given x0 or multistart.
+
+    ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
 
     Options (defaults in brackets): hessian [``"exact"`` or ``"limited-memory"``];
     max_iterations [500] per start; tol [1e-8]; constr_viol_tol [1e-8]; max_time [None] (s, per
@@ -120,8 +122,7 @@ class Ipopt:
             + ("" if feasible else f"; infeasible (violation {best['violation']:.3g})"),
             nit=sum(r["iterations"] for r in runs), nfev=nfev,
             wall_time=time.perf_counter() - start, seed=seed, solver=self.name,
-            history={"f": np.array([r["f"] for r in runs]),
-                     "violation": np.array([r["violation"] for r in runs])},
+            history={"f": best["trace_f"], "inf_pr": best["trace_inf_pr"]},
             info={"starts": [{k: r[k] for k in ("status", "iterations", "f", "violation",
                                                  "time")} for r in runs],
                   "best_start": i})
@@ -132,6 +133,7 @@ class Ipopt:
         t = time.perf_counter()
         sol = solver(x0=z0, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
         stats = solver.stats()
+        trace = stats.get("iterations", {})
         x = np.clip(nlp.from_z(np.array(sol["x"]).ravel()), problem.lower, problem.upper)
         F, G = problem.evaluate(x)
         v = float(violation(G, tol=self.options["feasibility_tol"])[0])
@@ -140,4 +142,6 @@ class Ipopt:
                                                    "n_call_nlp_hess_l"))
         return {"x": x, "f": float(F[0]), "violation": v, "status": stats["return_status"],
                 "iterations": int(stats.get("iter_count", 0)), "nfev": calls,
-                "time": time.perf_counter() - t}
+                "time": time.perf_counter() - t,
+                "trace_f": np.asarray(trace.get("obj", []), dtype=float),
+                "trace_inf_pr": np.asarray(trace.get("inf_pr", []), dtype=float)}

@@ -26,7 +26,8 @@ class Result:
         seed: the seed of the run (None for a deterministic solver).
         solver: the solver's name.
         history: per-iteration arrays (names depend on the solver: ``f``, ``violation``, ``w``,
-            ``success_rate``, ``nfev`` for the PSO).
+            ``success_rate``, ``nfev`` for the PSO; ``f`` (the NLP objective) and ``inf_pr``
+            (primal infeasibility) per IPOPT iteration of the best start for IPOPT).
         info: solver-specific extras (IPOPT statistics, the stages of a hybrid run).
     """
 

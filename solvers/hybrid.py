@@ -12,7 +12,9 @@ from solvers.result import Result
 
 
 class Hybrid:
-    """``Hybrid(pso={...}, ipopt={...}).solve(problem, seed=...)``.
+    """ConstrainedPSO, then IPOPT from the swarm's best point.
+
+    ``Hybrid(pso={...}, ipopt={...}).solve(problem, seed=...)``.
 
     Runs :class:`ConstrainedPSO` with the ``pso`` options, then :class:`Ipopt` with the
     ``ipopt`` options from the swarm's best point, and keeps the polished point only if it is

@@ -83,7 +83,9 @@ def inertia_weight(success_rate: float, w_min: float, w_max: float) -> float:
 
 
 class ConstrainedPSO:
-    """Constrained PSO; ``ConstrainedPSO(**options).solve(problem, seed=...)``.
+    """Constrained PSO: Deb's rules at an ε-level, adaptive inertia, gbest mutation.
+
+    ``ConstrainedPSO(**options).solve(problem, seed=...)``.
 
     Options (defaults in brackets):
         swarm_size [40]; max_iterations [300]; max_evaluations [None]; max_time [None] (s);

@@ -18,11 +18,7 @@ def test_torques_drive_forward_dynamics_along_the_rollout(seed):
     assert swing[:7].max() >= 60.0 and swing[7:].max() >= 60.0
     tf = float(bz.tf_rule(p))
     traj = ro.trajectory(p, tf)
-
-    def motion(t: float):
-        return tuple(a[0] for a in bz.sample(p, tf, np.array([t / tf])))
-
-    final = ref.replay_dynamics(r, motion, tf, theta0("dasr7"))
+    final = ref.replay_dynamics(r, bz.motion(p, tf), tf, theta0("dasr7"))
     assert rotation_angle(final["base_quat"], traj.base_quat[-1]) <= 1e-5
     assert np.abs(final["ee_pos"] - traj.ee_pos[-1]).max() <= 1e-5
     assert np.abs(final["theta"] - traj.theta[-1]).max() <= 1e-6

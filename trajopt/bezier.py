@@ -264,6 +264,13 @@ class BezierJoints:
         return tuple((p @ derivative_basis(self.degree, tau, order)).T / tf**order
                      for order in range(3))
 
+    def motion(self, control_points: np.ndarray, tf: float):
+        """θ(t) as a function of time t ∈ [0, tf] (s): t ↦ (θ, θ̇, θ̈), each (n_joints,)."""
+        def at(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return tuple(a[0] for a in self.sample(control_points, tf, np.array([t / tf])))
+
+        return at
+
 
 def _vector(field: str, value, size: int | None = None, positive: bool = False) -> np.ndarray:
     """A finite float vector, broadcast to ``size``; ValueError naming ``field`` otherwise."""

@@ -81,6 +81,18 @@ def ee_poses(robot: Robot, theta: np.ndarray, quat: np.ndarray,
     return (np.array([f.translation for f in frames]), np.array([f.rotation for f in frames]))
 
 
+def arm_points(robot: Robot, theta: np.ndarray, quat: np.ndarray,
+               base_pos: np.ndarray) -> np.ndarray:
+    """Joint origins, then the end effector, of every arm in Σ_I (m): (n_arms, n_arm + 1, 3).
+
+    Consecutive points bound the links (the capsule axes), by Pinocchio FK.
+    """
+    model, data = robot.model, robot.data
+    pin.framesForwardKinematics(model, data, robot.configuration(theta, quat, base_pos))
+    return np.array([[data.oMi[j + 2].translation for j in arm.joints]
+                     + [data.oMf[arm.ee_frame].translation] for arm in robot.arms])
+
+
 def attitude_loop(robot: Robot, control_points: np.ndarray, steps: int) -> np.ndarray:
     """Base quaternions (N+1, 4) at the nodes of the RK4 rollout in τ, by a Python loop.
 

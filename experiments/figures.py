@@ -1,0 +1,376 @@
+"""Figures of a run (SPEC §7), from the run files alone: PNG and PDF, degrees and seconds.
+
+For a chosen run: convergence (the best cost per PSO iteration over the scenario's seeds, median
+and interquartile band, with IPOPT's per-iteration trace beside it), joint angles per arm, joint
+velocities and accelerations with their limits, base attitude (roll, pitch, yaw and δφ),
+end-effector paths in 3D with the targets, robot snapshots (base box, arm capsules), the minimum
+arm–arm and arm–base distances with d_safe, and the joint torques. :func:`animate` writes the
+motion as a GIF.
+"""
+
+from __future__ import annotations
+
+import tomllib
+import warnings
+from dataclasses import fields
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import animation  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from experiments import runs  # noqa: E402
+from trajopt.trajectory import Trajectory  # noqa: E402
+
+DEG = 180 / np.pi
+ARM_COLOURS = ("tab:blue", "tab:orange")
+NAMES = ("convergence", "joint_angles", "joint_rates", "base_attitude", "ee_paths", "snapshots",
+         "distances", "torques")
+
+
+def choose_runs(run_dir: Path) -> list[str]:
+    """Per scenario (in the config's order), the run to draw: the successful run with the
+    lowest objective, else the finished run with the smallest violation."""
+    run_dir = Path(run_dir)
+    best: dict[str, tuple] = {}
+    for record in runs.finished(run_dir).values():
+        m = record["metrics"]
+        key = (not m["success"], m["violation"] if not m["success"] else 0.0, m["objective"])
+        if record["scenario"] not in best or key < best[record["scenario"]][0]:
+            best[record["scenario"]] = (key, record["id"])
+    order = list(tomllib.loads((run_dir / "config.toml").read_text()).get("scenarios", {}))
+    return [best[s][1] for s in sorted(best, key=lambda s: order.index(s) if s in order else 0)]
+
+
+def two_armed(run_dir: Path, run_ids: list[str]) -> list[str]:
+    """Those of ``run_ids`` whose robot has two arms or more."""
+    done = runs.finished(Path(run_dir))
+    return [i for i in run_ids if len(done[i]["geometry"]["arms"]) >= 2]
+
+
+def figures(run_dir: Path, run_id: str, out: Path | None = None) -> list[Path]:
+    """Every figure of run ``run_id``, as PNG and PDF, in ``out`` (default
+    ``<run_dir>/figures/<run_id>``); returns the paths written."""
+    run_dir = Path(run_dir)
+    record, data = _load(run_dir, run_id)
+    out = Path(out) if out else run_dir / "figures" / run_id
+    out.mkdir(parents=True, exist_ok=True)
+    draw = {"convergence": lambda: _convergence(run_dir, record),
+            "joint_angles": lambda: _joint_angles(record, data),
+            "joint_rates": lambda: _joint_rates(record, data),
+            "base_attitude": lambda: _base_attitude(record, data),
+            "ee_paths": lambda: _ee_paths(record, data),
+            "snapshots": lambda: _snapshots(record, data),
+            "distances": lambda: _distances(record, data),
+            "torques": lambda: _torques(record, data)}
+    written = []
+    for name in NAMES:
+        fig = draw[name]()
+        if fig is None:  # nothing to draw (e.g. no collision checks)
+            continue
+        fig.suptitle(f"{record['scenario']} · {record['solver']} · seed {record['seed']}: "
+                     f"{name.replace('_', ' ')}", fontsize=10)
+        fig.tight_layout()
+        for suffix in ("png", "pdf"):
+            path = out / f"{name}.{suffix}"
+            fig.savefig(path, dpi=110)
+            written.append(path)
+        plt.close(fig)
+    return written
+
+
+def animate(run_dir: Path, run_id: str, out: Path | None = None, fps: int = 10) -> Path:
+    """The motion of run ``run_id`` as a GIF (base box, arm capsules, targets), one frame per
+    rollout node; written to ``out`` (default ``<run_dir>/figures/<run_id>/motion.gif``)."""
+    if not isinstance(fps, int) or isinstance(fps, bool) or fps < 1:
+        raise ValueError(f"fps must be an integer >= 1, got {fps!r}")
+    run_dir = Path(run_dir)
+    record, data = _load(run_dir, run_id)
+    out = Path(out) if out else run_dir / "figures" / run_id / "motion.gif"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig = plt.figure(figsize=(5.5, 5))
+    ax = fig.add_subplot(projection="3d")
+    limits = _scene_limits(record, data)
+    angle = _trajectory(data).attitude_angle() * DEG
+
+    def frame(k: int):
+        ax.clear()
+        _draw_robot(ax, record, data, k, limits)
+        ax.set_title(f"{record['scenario']} · {record['solver']}\n"
+                     f"t = {data['t'][k]:.1f} s, δφ = {angle[k]:.3f}°", fontsize=9)
+
+    movie = animation.FuncAnimation(fig, frame, frames=len(data["t"]))
+    movie.save(out, writer=animation.PillowWriter(fps=fps), dpi=80)
+    plt.close(fig)
+    return out
+
+
+# -- loading --------------------------------------------------------------------------------
+
+
+def _load(run_dir: Path, run_id: str) -> tuple[dict, dict]:
+    done = runs.finished(run_dir)
+    if run_id not in done:
+        raise ValueError(f"run {run_id!r} is not a finished run in {run_dir}; finished runs: "
+                         f"{sorted(done)[:20]}{' …' if len(done) > 20 else ''}")
+    return done[run_id], runs.arrays_of(run_dir, run_id)
+
+
+def _arm_slices(record: dict, data: dict) -> list[tuple[str, slice]]:
+    arms = record["geometry"]["arms"]
+    n = data["theta"].shape[1] // len(arms)
+    return [(name, slice(i * n, (i + 1) * n)) for i, name in enumerate(arms)]
+
+
+def _trajectory(data: dict) -> Trajectory:
+    """The run's :class:`Trajectory` from its arrays."""
+    return Trajectory(**{f.name: data[f.name] for f in fields(Trajectory) if f.name in data})
+
+
+# -- the figures ------------------------------------------------------------------------------
+
+
+def _convergence(run_dir: Path, record: dict):
+    """Left: the swarm's best feasible cost and best violation per iteration (median and IQR
+    over the scenario's seeds, per solver); right: IPOPT's cost and primal infeasibility."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex="col")
+    swarm: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    polish: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for r in runs.finished(run_dir).values():
+        if r["scenario"] != record["scenario"]:
+            continue
+        a = runs.arrays_of(run_dir, r["id"])
+        if "history_violation" in a:
+            f = np.where(a["history_violation"] > 0, np.nan, a["history_f"])
+            swarm.setdefault(r["solver"], []).append((f, a["history_violation"]))
+        key = "history" if r["solver_type"] == "Ipopt" else "ipopt_history"
+        if f"{key}_f" in a:
+            polish.setdefault(r["solver"], []).append((a[f"{key}_f"], a[f"{key}_inf_pr"]))
+    g = record["geometry"]
+    cost = "penalty cost Γ" if g.get("formulation") == "penalty" else \
+        {"phi_int": "Φ_int (rad²)", "tf": "t_f (s)"}.get(g["objective"], "cost F")
+    for i, (label, curves) in enumerate(swarm.items()):
+        for row, values in enumerate(zip(*curves, strict=True)):
+            _median_band(axes[row, 0], values, f"C{i}", f"{label} ({len(curves)} seeds)")
+    axes[0, 0].set_ylabel(f"best feasible {cost}")
+    axes[1, 0].set_ylabel("best violation V")
+    axes[1, 0].set_xlabel("PSO iteration")
+    axes[0, 0].set_title("swarm: median and IQR over seeds", fontsize=9)
+    for i, (label, traces) in enumerate(polish.items()):
+        for j, trace in enumerate(traces):
+            for row, values in enumerate(trace):
+                axes[row, 1].plot(np.arange(len(values)), values, color=f"C{i + len(swarm)}",
+                                  alpha=0.8, label=label if j == 0 else None)
+    axes[0, 1].set_ylabel(f"IPOPT objective {cost}")
+    axes[1, 1].set_ylabel("IPOPT primal infeasibility")
+    axes[1, 1].set_xlabel("IPOPT iteration")
+    axes[0, 1].set_title("IPOPT: per-iteration trace, each run", fontsize=9)
+    for ax in axes.ravel():
+        _log_if_positive(ax)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "nothing to show", ha="center", transform=ax.transAxes)
+    return fig
+
+
+def _median_band(ax, curves, colour: str, label: str) -> None:
+    """Median line and interquartile band of curves of different lengths (NaN-padded)."""
+    stack = np.full((len(curves), max(len(c) for c in curves)), np.nan)
+    for row, c in zip(stack, curves, strict=True):
+        row[: len(c)] = c
+    with warnings.catch_warnings():  # all-NaN columns: iterations with no feasible gbest
+        warnings.simplefilter("ignore", RuntimeWarning)
+        q25, q50, q75 = np.nanpercentile(stack, [25, 50, 75], axis=0)
+    it = np.arange(1, stack.shape[1] + 1)
+    if np.isfinite(q50).any():
+        ax.plot(it, q50, color=colour, label=f"{label}: median")
+        ax.fill_between(it, q25, q75, color=colour, alpha=0.25, label=f"{label}: IQR")
+
+
+def _joint_angles(record: dict, data: dict):
+    arms = _arm_slices(record, data)
+    fig, axes = plt.subplots(len(arms), 1, figsize=(8, 3.2 * len(arms)), sharex=True,
+                             squeeze=False)
+    for ax, (name, s) in zip(axes[:, 0], arms, strict=True):
+        lines = ax.plot(data["t"], data["theta"][:, s] * DEG)
+        lo, hi = data["joint_lower"][s].min() * DEG, data["joint_upper"][s].max() * DEG
+        ax.axhline(lo, color="k", ls="--", lw=0.8)
+        ax.axhline(hi, color="k", ls="--", lw=0.8)
+        ax.set_ylabel(f"arm {name}: θ (deg)")
+        ax.legend(lines + [ax.lines[-1]], [f"θ{i + 1}" for i in range(len(lines))]
+                  + [f"limits ({lo:.0f}°, {hi:.0f}°)"], fontsize=7, loc="upper left",
+                  bbox_to_anchor=(1.01, 1.0))
+    axes[-1, 0].set_xlabel("time (s)")
+    return fig
+
+
+def _joint_rates(record: dict, data: dict):
+    arms = _arm_slices(record, data)
+    fig, axes = plt.subplots(2, len(arms), figsize=(5.5 * len(arms), 6.5), sharex=True,
+                             squeeze=False)
+    for col, (name, s) in enumerate(arms):
+        for row, (key, limit, label) in enumerate((
+                ("theta_dot", "vel_limit", "θ̇ (deg/s)"),
+                ("theta_ddot", "acc_limit", "θ̈ (deg/s²)"))):
+            ax = axes[row, col]
+            lines = ax.plot(data["t"], data[key][:, s] * DEG, lw=1)
+            bound = data[limit][s].min() * DEG
+            ax.axhline(bound, color="r", ls="--", lw=0.9)
+            ax.axhline(-bound, color="r", ls="--", lw=0.9)
+            ax.set_ylabel(f"arm {name}: {label}")
+            if col == len(arms) - 1:
+                ax.legend(lines + [ax.lines[-1]], [f"joint {i + 1}" for i in range(len(lines))]
+                          + [f"limit ±{bound:.3g}"], fontsize=7, loc="upper left",
+                          bbox_to_anchor=(1.01, 1.0))
+        axes[-1, col].set_xlabel("time (s)")
+    return fig
+
+
+def _base_attitude(record: dict, data: dict):
+    fig, ax = plt.subplots(figsize=(8, 4))
+    traj = _trajectory(data)
+    rpy = traj.attitude_rpy() * DEG
+    for i, name in enumerate(("roll", "pitch", "yaw")):
+        ax.plot(data["t"], rpy[:, i], label=name)
+    ax.plot(data["t"], traj.attitude_angle() * DEG, "k--", lw=1, label="δφ (rotation angle)")
+    geometry = record["geometry"]
+    if geometry.get("reactionless"):
+        limit = geometry["phi_f_max"] * DEG
+        ax.plot([data["t"][-1]], [limit], "rv", label=f"Φ_f limit {limit:.2g}° at t_f")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("base attitude relative to t = 0 (deg)")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _ee_paths(record: dict, data: dict):
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    for a, name in enumerate(record["geometry"]["arms"]):
+        path, goal = data["ee_pos"][:, a], data["goal_pos"][:, a]
+        c = ARM_COLOURS[a % 2]
+        ax.plot(*path.T, color=c, label=f"arm {name}: end-effector path")
+        ax.scatter(*path[0], color=c, marker="o", s=25, label=f"arm {name}: start")
+        ax.scatter(*goal[-1], color=c, marker="*", s=120, edgecolor="k",
+                   label=f"arm {name}: target at t_f")
+        if np.ptp(goal, axis=0).max() > 1e-9:
+            ax.plot(*goal.T, color=c, ls=":", label=f"arm {name}: moving target")
+    _label_3d(ax)
+    _equal_3d(ax, np.concatenate([data["ee_pos"].reshape(-1, 3),
+                                  data["goal_pos"].reshape(-1, 3)]))
+    ax.legend(fontsize=7, loc="upper left")
+    return fig
+
+
+def _snapshots(record: dict, data: dict):
+    K = len(data["t"])
+    picks = sorted({round(i * (K - 1) / 3) for i in range(4)})
+    fig = plt.figure(figsize=(4 * len(picks), 4.4))
+    limits = _scene_limits(record, data)
+    for i, k in enumerate(picks):
+        ax = fig.add_subplot(1, len(picks), i + 1, projection="3d")
+        _draw_robot(ax, record, data, k, limits)
+        ax.set_title(f"t = {data['t'][k]:.1f} s", fontsize=9)
+    return fig
+
+
+def _distances(record: dict, data: dict):
+    if "clearances" not in data:
+        return None
+    names = record["geometry"]["pair_names"]
+    clear = data["clearances"]
+    base = np.array([n.endswith("-base") for n in names])
+    fig, ax = plt.subplots(figsize=(8, 4))
+    if (~base).any():
+        ax.plot(data["t"], clear[~base].min(axis=0), label="min arm–arm distance")
+    if base.any():
+        ax.plot(data["t"], clear[base].min(axis=0), label="min arm–base distance")
+    d_safe = record["geometry"]["d_safe"]
+    ax.axhline(d_safe, color="r", ls="--", label=f"d_safe = {d_safe:g} m")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("capsule surface distance (m)")
+    ax.set_ylim(bottom=min(0.0, clear.min()))
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _torques(record: dict, data: dict):
+    arms = _arm_slices(record, data)
+    fig, axes = plt.subplots(len(arms), 1, figsize=(8, 3.2 * len(arms)), sharex=True,
+                             squeeze=False)
+    for ax, (name, s) in zip(axes[:, 0], arms, strict=True):
+        lines = ax.plot(data["t"], data["torques"][:, s])
+        ax.set_ylabel(f"arm {name}: τ (N·m)")
+        ax.legend(lines, [f"joint {i + 1}" for i in range(len(lines))], fontsize=7,
+                  loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    axes[-1, 0].set_xlabel("time (s)")
+    return fig
+
+
+# -- 3D drawing -------------------------------------------------------------------------------
+
+
+def _box_faces(center: np.ndarray, quat: np.ndarray, half: np.ndarray) -> list[np.ndarray]:
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    world = center + Rotation.from_quat(quat, scalar_first=True).apply(corners * half)
+    faces = [(0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)]
+    return [world[list(f)] for f in faces]
+
+
+def _draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> None:
+    g = record["geometry"]
+    box = Poly3DCollection(_box_faces(data["base_pos"][k], data["base_quat"][k],
+                                      np.array(g["base_half"])),
+                           facecolor="lightgrey", edgecolor="k", alpha=0.35, lw=0.6)
+    ax.add_collection3d(box)
+    checked = set(g["capsule_links"])
+    for a, points in enumerate(data["arm_points"][k]):
+        c = ARM_COLOURS[a % 2]
+        for link in range(1, len(points)):
+            width = 7 if link in checked else 3  # capsules of the checked links drawn thick
+            ax.plot(*points[link - 1:link + 1].T, color=c, lw=width, alpha=0.8,
+                    solid_capstyle="round")
+        ax.scatter(*points[:-1].T, color="k", s=6)
+        ax.scatter(*data["goal_pos"][k, a], color=c, marker="*", s=90, edgecolor="k")
+    ax.set_xlim(limits[0])
+    ax.set_ylim(limits[1])
+    ax.set_zlim(limits[2])
+    ax.set_box_aspect(np.ptp(limits, axis=1))
+    _label_3d(ax)
+
+
+def _scene_limits(record: dict, data: dict) -> np.ndarray:
+    half = np.array(record["geometry"]["base_half"])
+    points = np.concatenate([data["arm_points"].reshape(-1, 3), data["goal_pos"].reshape(-1, 3),
+                             data["base_pos"] + half, data["base_pos"] - half])
+    lo, hi = points.min(axis=0) - 0.2, points.max(axis=0) + 0.2
+    return np.stack([lo, hi], axis=1)
+
+
+def _equal_3d(ax, points: np.ndarray) -> None:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre, radius = (lo + hi) / 2, max((hi - lo).max() / 2, 0.05) * 1.1
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        setter(c - radius, c + radius)
+    ax.set_box_aspect((1, 1, 1))
+
+
+def _log_if_positive(ax) -> None:
+    """Log scale for costs and infeasibilities, when the axis has positive data to show."""
+    values = [np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
+    if any((v[np.isfinite(v)] > 0).any() for v in values):
+        ax.set_yscale("log")
+
+
+def _label_3d(ax) -> None:
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.tick_params(labelsize=7)
+

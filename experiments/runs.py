@@ -1,0 +1,253 @@
+"""One run of an experiment: solve, measure, and the files that keep it.
+
+A run directory holds ``manifest.json`` (versions, commit, config digest), ``config.toml`` (the
+config it ran) and ``runs/<id>.json`` + ``runs/<id>.npz`` per run. The JSON holds the run's
+metadata, the solver's result and the scenario's metrics (SI units, rad); the NPZ holds the
+arrays: the solution ``x``, the solver's history (``history_*``; a hybrid's IPOPT stage as
+``ipopt_history_*``), the trajectory (:class:`trajopt.trajectory.Trajectory` fields), per-pair
+clearances (m), joint torques (N·m), the arms' joint points and the goal positions (m, Σ_I).
+
+Files are written to a temporary name and renamed, NPZ first, so a JSON file exists only for a
+finished, complete run. Only the process that gathers results writes files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import socket
+import traceback
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+import problems
+import solvers
+from experiments.config import RunSpec
+from problems.scenario import BASE_HALF, CAPSULE_RADIUS
+from trajopt import pinocchio_reference as ref
+
+_problems: dict[str, problems.ScenarioProblem] = {}
+_solvers: dict[str, object] = {}
+
+
+def problem_of(scenario: str, options: dict, threads: int | None = None):
+    """The scenario's problem, built once per process (compiled kernels load from the cache)."""
+    options = {"threads": threads, **options} if threads else dict(options)
+    key = json.dumps([scenario, options], sort_keys=True)
+    if key not in _problems:
+        _problems[key] = problems.get(scenario, **options)
+    return _problems[key]
+
+
+def solver_of(spec: RunSpec, problem) -> object:
+    """The run's solver, kept per process and problem so IPOPT builds its nlpsol once."""
+    key = json.dumps([spec.solver_type, spec.solver_options, id(problem)], sort_keys=True)
+    if key not in _solvers:
+        _solvers[key] = solvers.make(spec.solver_type, **spec.solver_options)
+    return _solvers[key]
+
+
+def prepare(scenario: str, options: dict, ipopt: list[dict],
+            threads: int | None = None) -> str | None:
+    """Build (or load from the cache) the scenario's kernels and the IPOPT derivatives that
+    the runs will need, so that parallel runs do not compile the same code twice. Returns None,
+    or the error: the runs themselves then fail and record it."""
+    try:
+        problem = problem_of(scenario, options, threads)
+        problem.evaluate(problem.lower[None, :])
+        for settings in ipopt:
+            solvers.Ipopt(**settings)._solver(problem)
+    except Exception as error:  # noqa: BLE001 (reported by the runs that need it)
+        return f"{type(error).__name__}: {error}"
+    return None
+
+
+def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple[dict, dict]:
+    """Run ``spec`` in this process: ``(record, arrays)``. An exception in the solve or the
+    measurement gives a record with ``state = "failed"`` and the traceback, not an exception."""
+    record = {"id": spec.id, "experiment": experiment, "scenario": spec.scenario,
+              "scenario_options": spec.scenario_options, "solver": spec.solver,
+              "solver_type": spec.solver_type, "solver_options": spec.solver_options,
+              "seed": spec.seed, "host": socket.gethostname(), "pid": os.getpid(),
+              "started": now()}
+    try:
+        problem = problem_of(spec.scenario, spec.scenario_options, threads)
+        result = solver_of(spec, problem).solve(problem, seed=spec.seed)
+        record["result"] = {k: getattr(result, k) for k in (
+            "f", "violation", "feasible", "success", "status", "message", "nit", "nfev",
+            "wall_time")}
+        record["metrics"] = problem.metrics(result.x)
+        record["replay"] = replay(problem, result.x)
+        arrays = {"x": result.x, **measure(problem, result.x)}
+        arrays.update({f"history_{k}": np.asarray(v) for k, v in result.history.items()})
+        stage = result.info.get("ipopt") if isinstance(result.info, dict) else None
+        if stage is not None:
+            arrays.update({f"ipopt_history_{k}": np.asarray(v) for k, v in stage.history.items()})
+            record["result"]["ipopt_status"] = stage.status
+            record["result"]["kept"] = result.info["kept"]
+        record["geometry"] = {"pair_names": list(getattr(problem, "pair_names", [])),
+                              "d_safe": problem.options.d_safe,
+                              "phi_f_max": problem.options.phi_f_max,
+                              "reactionless": problem.scenario.reactionless,
+                              "capsule_radius": CAPSULE_RADIUS, "base_half": list(BASE_HALF),
+                              "capsule_links": list(problem.scenario.capsule_links),
+                              "arms": [a.name for a in problem.robot.arms],
+                              "objective": problem.scenario.objective,
+                              "formulation": problem.options.formulation}
+        record["state"] = "done"
+    except Exception:  # noqa: BLE001 (a failed run is recorded, the sweep goes on)
+        record["state"] = "failed"
+        record["error"] = traceback.format_exc()
+        arrays = {}
+    record["finished"] = now()
+    return _plain(record), arrays
+
+
+def replay(problem, x: np.ndarray) -> dict[str, float]:
+    """The plan replayed by Pinocchio's forward dynamics (ABA) under its inverse-dynamics
+    torques: how far the final end-effector positions (m) and base attitude (rad) land from the
+    CasADi rollout's. Empty for a fixed base (the replay integrates a free flyer)."""
+    if problem.options.base == "fixed":
+        return {}
+    traj = problem.rollout(x)
+    motion = problem.bezier.motion(traj.control_points, traj.tf)
+    final = ref.replay_dynamics(problem.robot, motion, traj.tf, traj.theta[0], rtol=1e-10,
+                                atol=1e-11)
+    turn = Rotation.from_quat(final["base_quat"], scalar_first=True).inv() * \
+        Rotation.from_quat(traj.base_quat[-1], scalar_first=True)
+    return {"ee_pos_m": float(np.abs(final["ee_pos"] - traj.ee_pos[-1]).max()),
+            "attitude_rad": float(turn.magnitude())}
+
+
+def measure(problem, x: np.ndarray) -> dict[str, np.ndarray]:
+    """The arrays of a solution that the figures draw (SI units, Σ_I)."""
+    traj = problem.rollout(x)
+    robot = problem.robot
+    out = {k: np.asarray(v) for k, v in traj.__dict__.items() if v is not None}
+    out["tf"] = np.float64(traj.tf)
+    if problem.clearance is not None:
+        out["clearances"] = np.array(problem.clearance.map(len(traj.t))(traj.theta.T))
+    out["torques"] = ref.joint_torques(robot, traj.theta, traj.theta_dot, traj.theta_ddot,
+                                       problem.options.base)
+    out["arm_points"] = np.array([ref.arm_points(robot, th, q, r) for th, q, r in
+                                  zip(traj.theta, traj.base_quat, traj.base_pos, strict=True)])
+    out["goal_pos"] = np.array([[g[0] for g in problem.goal_frames(t)] for t in traj.t])
+    out["goal_rot"] = np.array([g[1] for g in problem.goal_frames(traj.tf)])
+    out["joint_lower"], out["joint_upper"] = robot.lower, robot.upper
+    out["vel_limit"], out["acc_limit"] = robot.vel_limit, robot.acc_limit
+    return out
+
+
+def store(run_dir: Path, record: dict, arrays: dict) -> None:
+    """Write a run's NPZ, then its JSON, each atomically (temporary name, then rename)."""
+    runs = run_dir / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    if arrays:
+        atomic_write(runs / f"{record['id']}.npz", lambda f: np.savez_compressed(f, **arrays))
+    atomic_write(runs / f"{record['id']}.json",
+            lambda f: f.write(json.dumps(record, indent=1, allow_nan=False).encode()))
+
+
+def finished(run_dir: Path) -> dict[str, dict]:
+    """Records of the finished runs in ``run_dir`` (state ``done``, both files present)."""
+    out = {}
+    for path in sorted((run_dir / "runs").glob("*.json")):
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if record.get("state") == "done" and path.with_suffix(".npz").is_file():
+            out[record["id"]] = record
+    return out
+
+
+def records(run_dir: Path) -> list[dict]:
+    """Every run record in ``run_dir`` (done and failed), in file-name order."""
+    return [json.loads(p.read_text()) for p in sorted((run_dir / "runs").glob("*.json"))]
+
+
+def arrays_of(run_dir: Path, run_id: str) -> dict[str, np.ndarray]:
+    """The arrays of a finished run."""
+    path = run_dir / "runs" / f"{run_id}.npz"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no arrays for run {run_id!r}")
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+def versions() -> dict:
+    """Versions of Python, the numerical libraries and IPOPT, and the source commit."""
+    import casadi
+    import pinocchio
+    import scipy
+
+    lib = Path(casadi.__file__).parent
+    ipopt = sorted(p.name.removeprefix("libipopt.so.") for p in lib.glob("libipopt.so.*.*.*"))
+    return {"python": platform.python_version(), "casadi": casadi.__version__,
+            "pinocchio": pinocchio.__version__, "ipopt": ipopt[-1] if ipopt else None,
+            "numpy": np.__version__, "scipy": scipy.__version__,
+            "platform": platform.platform(), "processor": _cpu(), "cpus": os.cpu_count(),
+            **_commit()}
+
+
+def _commit() -> dict:
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+
+    def git(*args: str) -> str | None:
+        try:
+            out = subprocess.run(["git", "-C", str(root), *args], capture_output=True,
+                                 text=True, timeout=10)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": commit, "dirty": bool(status) if status is not None else None}
+
+
+def _cpu() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def atomic_write(path: Path, write: Callable) -> None:
+    """Write ``path`` by ``write(file)`` into a temporary file, then rename it over ``path``."""
+    partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(partial, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(partial, path)
+
+
+def now() -> str:
+    """The UTC time, ISO 8601, to the second."""
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def _plain(value):
+    """JSON-safe copy: numpy scalars to Python, non-finite floats to None."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -1,0 +1,123 @@
+"""Tables of a run directory, per scenario × solver (SPEC §7), from the run files alone.
+
+``tables/runs.csv`` has one row per run (display units); ``tables/summary.{csv,md,tex}`` has,
+per scenario × solver: runs, failed runs, success rate, the objective's median, IQR and best,
+and the medians of Φ_int (deg²), Φ_f and Φ_max (deg), e_p (mm), e_o (deg), d_min (m), t_f (s),
+evaluations and wall time (s), and the largest distance (mm) between the rollout's final
+end-effector positions and those of the plan replayed through Pinocchio's forward dynamics.
+Medians are over the runs that finished (failed runs are only counted); the objective is Φ_int
+in deg² or t_f in s, as the scenario minimises.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from experiments import runs
+from experiments.report import write_table
+
+DEG = np.pi / 180
+# run-table column: (metric key, factor from SI to the display unit)
+COLUMNS = {
+    "phi_int_deg2": ("phi_int", 1 / DEG**2),
+    "phi_f_deg": ("phi_f", 1 / DEG),
+    "phi_max_deg": ("phi_max", 1 / DEG),
+    "e_p_mm": ("e_p", 1e3),
+    "e_o_deg": ("e_o", 1 / DEG),
+    "d_min_m": ("d_min", 1.0),
+    "tf_s": ("tf", 1.0),
+    "torque_max_Nm": ("torque_max", 1.0),
+    "violation": ("violation", 1.0),
+}
+OBJECTIVE_UNITS = {"phi_int": ("deg²", 1 / DEG**2), "tf": ("s", 1.0)}
+SUMMARY_MEDIANS = ["phi_int_deg2", "phi_f_deg", "phi_max_deg", "e_p_mm", "e_o_deg", "d_min_m",
+                   "tf_s", "evaluations", "wall_time_s"]
+
+
+def run_table(run_dir: Path) -> pd.DataFrame:
+    """One row per run record (finished or failed), metrics in display units."""
+    rows = []
+    for record in runs.records(Path(run_dir)):
+        row = {k: record.get(k) for k in ("id", "scenario", "solver", "solver_type", "seed",
+                                          "state")}
+        metrics = record.get("metrics") or {}
+        result = record.get("result") or {}
+        objective = (record.get("geometry") or {}).get("objective")
+        unit, factor = OBJECTIVE_UNITS.get(objective, ("", 1.0))
+        row["success"] = bool(metrics.get("success", False))
+        row["objective"] = _scaled(metrics.get("objective"), factor)
+        row["objective_unit"] = unit
+        for column, (key, scale) in COLUMNS.items():
+            row[column] = _scaled(metrics.get(key), scale)
+        replay = record.get("replay") or {}
+        row["replay_ee_mm"] = _scaled(replay.get("ee_pos_m"), 1e3)
+        row["replay_attitude_deg"] = _scaled(replay.get("attitude_rad"), 1 / DEG)
+        row["evaluations"] = result.get("nfev")
+        row["iterations"] = result.get("nit")
+        row["wall_time_s"] = result.get("wall_time")
+        row["status"] = result.get("status")
+        rows.append(row)
+    if not rows:
+        raise FileNotFoundError(f"{run_dir}: no run files under {Path(run_dir) / 'runs'}")
+    return pd.DataFrame(rows)
+
+
+def summary_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Per scenario × solver (in the order they first appear) from :func:`run_table`."""
+    out = []
+    for (scenario, solver), group in table.groupby(["scenario", "solver"], sort=False):
+        done = group[group["state"] == "done"]
+        objective = done["objective"].astype(float)
+        row = {"scenario": scenario, "solver": solver, "runs": len(group),
+               "failed": int((group["state"] != "done").sum()),
+               "success_rate_pct": 100.0 * done["success"].sum() / len(group),
+               "objective_unit": group["objective_unit"].iloc[0],
+               "objective_median": objective.median(),
+               "objective_iqr": objective.quantile(0.75) - objective.quantile(0.25),
+               "objective_best": _best(done)}
+        for column in SUMMARY_MEDIANS:
+            row[column] = done[column].astype(float).median()
+        row["replay_ee_max_mm"] = done["replay_ee_mm"].astype(float).max()
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def _best(done: pd.DataFrame) -> float:
+    """Lowest objective among successful runs (NaN when none succeeded)."""
+    ok = done.loc[done["success"], "objective"].astype(float)
+    return float(ok.min()) if len(ok) else float("nan")
+
+
+HEADERS = {
+    "scenario": "scenario", "solver": "solver", "runs": "runs", "failed": "failed",
+    "success_rate_pct": "success (%)", "objective_unit": "objective unit",
+    "objective_median": "objective median", "objective_iqr": "objective IQR",
+    "objective_best": "objective best (successful)", "phi_int_deg2": "Φ_int (deg²)",
+    "phi_f_deg": "Φ_f (deg)", "phi_max_deg": "Φ_max (deg)", "e_p_mm": "e_p (mm)",
+    "e_o_deg": "e_o (deg)", "d_min_m": "d_min (m)", "tf_s": "t_f (s)",
+    "evaluations": "evaluations", "wall_time_s": "wall time (s)",
+    "replay_ee_max_mm": "Pinocchio replay Δe_p max (mm)",
+}
+
+
+def write_tables(run_dir: Path) -> pd.DataFrame:
+    """Write ``tables/runs.csv`` and ``tables/summary.{csv,md,tex}``; returns the summary."""
+    run_dir = Path(run_dir)
+    table = run_table(run_dir)
+    summary = summary_table(table)
+    out = run_dir / "tables"
+    out.mkdir(exist_ok=True)
+    table.to_csv(out / "runs.csv", index=False)
+    caption = (f"{run_dir.name}: per scenario × solver; success per SPEC §4 (share of all runs); "
+               "objective = Φ_int (deg²) or t_f (s); other columns are medians over finished "
+               "runs; best = lowest objective of a successful run; replay = largest end-effector "
+               "difference to the plan replayed through Pinocchio's forward dynamics.")
+    write_table(summary, out, "summary", caption, ".4g", HEADERS, latex=True)
+    return summary
+
+
+def _scaled(value, factor: float) -> float:
+    return float("nan") if value is None else float(value) * factor

@@ -10,6 +10,7 @@ of their own.
 
 from __future__ import annotations
 
+import importlib.util
 import time
 
 import numpy as np
@@ -21,11 +22,11 @@ from solvers.result import Result
 
 
 def _require(module: str, solver: str) -> None:
-    try:
-        __import__(module)
-    except ImportError as error:
+    """Check that ``module`` is installed without importing it (pyswarms sets up logging to
+    ./report.log on import)."""
+    if importlib.util.find_spec(module) is None:
         raise ImportError(f"solver {solver} needs the optional package {module!r}: "
-                          f"pip install -e \".[peers]\"") from error
+                          f"pip install -e \".[peers]\"")
 
 
 class _Peer:

@@ -287,10 +287,13 @@ def _distances(record: dict, data: dict):
     clear = data["clearances"]
     base = np.array([n.endswith("-base") for n in names])
     fig, ax = plt.subplots(figsize=(8, 4))
-    if (~base).any():
-        ax.plot(data["t"], clear[~base].min(axis=0), label="min arm–arm distance")
-    if base.any():
-        ax.plot(data["t"], clear[base].min(axis=0), label="min arm–base distance")
+    checks = np.linspace(0.0, data["t"][-1], record["geometry"]["check_times"])
+    for rows, label in ((~base, "arm–arm"), (base, "arm–base")):
+        if rows.any():
+            nearest = clear[rows].min(axis=0)
+            line, = ax.plot(data["t"], nearest, label=f"min {label} distance")
+            ax.plot(checks, np.interp(checks, data["t"], nearest), ".", color=line.get_color(),
+                    label=f"{label} at the collision-check times")
     d_safe = record["geometry"]["d_safe"]
     ax.axhline(d_safe, color="r", ls="--", label=f"d_safe = {d_safe:g} m")
     ax.set_xlabel("time (s)")

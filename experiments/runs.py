@@ -85,6 +85,8 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
         record["metrics"] = problem.metrics(result.x)
         record["replay"] = replay(problem, result.x)
         arrays = {"x": result.x, **measure(problem, result.x)}
+        if "clearances" in arrays:  # d_min is checked at check_times; this is every node
+            record["metrics"]["d_min_nodes"] = float(arrays["clearances"].min())
         arrays.update({f"history_{k}": np.asarray(v) for k, v in result.history.items()})
         stage = result.info.get("ipopt") if isinstance(result.info, dict) else None
         if stage is not None:
@@ -93,6 +95,7 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
             record["result"]["kept"] = result.info["kept"]
         record["geometry"] = {"pair_names": list(getattr(problem, "pair_names", [])),
                               "d_safe": problem.options.d_safe,
+                              "check_times": problem.options.check_times,
                               "phi_f_max": problem.options.phi_f_max,
                               "reactionless": problem.scenario.reactionless,
                               "capsule_radius": CAPSULE_RADIUS, "base_half": list(BASE_HALF),

@@ -1,12 +1,13 @@
 """Tables of a run directory, per scenario × solver (SPEC §7), from the run files alone.
 
-``tables/runs.csv`` has one row per run (display units); ``tables/summary.{csv,md,tex}`` has,
-per scenario × solver: runs, failed runs, success rate, the objective's median, IQR and best,
-and the medians of Φ_int (deg²), Φ_f and Φ_max (deg), e_p (mm), e_o (deg), d_min (m), t_f (s),
-evaluations and wall time (s), and the largest distance (mm) between the rollout's final
-end-effector positions and those of the plan replayed through Pinocchio's forward dynamics.
-Medians are over the runs that finished (failed runs are only counted); the objective is Φ_int
-in deg² or t_f in s, as the scenario minimises.
+``tables/runs.csv`` has one row per run (display units; ``d_min_nodes_m`` is the smallest
+clearance over every rollout node, where ``d_min_m`` is over the collision-check times).
+``tables/summary.{csv,md,tex}`` has, per scenario × solver: runs, failed runs, success rate,
+the objective's median, IQR and best, and the medians of Φ_int (deg²), Φ_f and Φ_max (deg),
+e_p (mm), e_o (deg), d_min (m), t_f (s), evaluations and wall time (s), and the largest distance
+(mm) between the rollout's final end-effector positions and those of the plan replayed through
+Pinocchio's forward dynamics. Medians are over the runs that finished (failed runs are only
+counted); the objective is Φ_int in deg² or t_f in s, as the scenario minimises.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ COLUMNS = {
     "e_p_mm": ("e_p", 1e3),
     "e_o_deg": ("e_o", 1 / DEG),
     "d_min_m": ("d_min", 1.0),
+    "d_min_nodes_m": ("d_min_nodes", 1.0),
     "tf_s": ("tf", 1.0),
     "torque_max_Nm": ("torque_max", 1.0),
     "violation": ("violation", 1.0),

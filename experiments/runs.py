@@ -113,19 +113,34 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
 
 
 def replay(problem, x: np.ndarray) -> dict[str, float]:
-    """The plan replayed by Pinocchio's forward dynamics (ABA) under its inverse-dynamics
-    torques: how far the final end-effector positions (m) and base attitude (rad) land from the
-    CasADi rollout's. Empty for a fixed base (the replay integrates a free flyer)."""
+    """The plan replayed independently by Pinocchio, against the CasADi rollout.
+
+    ``kinematic_*``: θ(t) followed with zero momentum (Pinocchio's centroidal map, solve_ivp);
+    it checks the model. ``dynamic_*``: Pinocchio's forward dynamics (ABA) driven open loop by
+    the inverse-dynamics torques; physically meaningful, but an open-loop free-floating system
+    amplifies integration error exponentially, so on motions of minutes it measures that
+    amplification rather than the model. Distances in m (largest end-effector difference at
+    t_f), angles in rad (base attitude). Empty for a fixed base.
+    """
     if problem.options.base == "fixed":
         return {}
-    traj = problem.rollout(x)
+    robot, traj = problem.robot, problem.rollout(x)
     motion = problem.bezier.motion(traj.control_points, traj.tf)
-    final = ref.replay_dynamics(problem.robot, motion, traj.tf, traj.theta[0], rtol=1e-10,
-                                atol=1e-11)
-    turn = Rotation.from_quat(final["base_quat"], scalar_first=True).inv() * \
-        Rotation.from_quat(traj.base_quat[-1], scalar_first=True)
-    return {"ee_pos_m": float(np.abs(final["ee_pos"] - traj.ee_pos[-1]).max()),
-            "attitude_rad": float(turn.magnitude())}
+    quat = ref.replay_kinematics(robot, motion, traj.tf)
+    base = ref.base_pose_from_com(robot, traj.theta[-1], quat,
+                                  ref.system_com(robot, traj.theta[0]))
+    ee_kinematic, _ = ref.ee_poses(robot, traj.theta[-1], quat, base)
+    dynamic = ref.replay_dynamics(robot, motion, traj.tf, traj.theta[0], rtol=1e-10,
+                                  atol=1e-11)
+
+    def turn(q: np.ndarray) -> float:
+        return float((Rotation.from_quat(q, scalar_first=True).inv()
+                      * Rotation.from_quat(traj.base_quat[-1], scalar_first=True)).magnitude())
+
+    return {"kinematic_ee_pos_m": float(np.abs(ee_kinematic - traj.ee_pos[-1]).max()),
+            "kinematic_attitude_rad": turn(quat),
+            "dynamic_ee_pos_m": float(np.abs(dynamic["ee_pos"] - traj.ee_pos[-1]).max()),
+            "dynamic_attitude_rad": turn(dynamic["base_quat"])}
 
 
 def measure(problem, x: np.ndarray) -> dict[str, np.ndarray]:

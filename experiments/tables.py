@@ -5,9 +5,10 @@ clearance over every rollout node, where ``d_min_m`` is over the collision-check
 ``tables/summary.{csv,md,tex}`` has, per scenario × solver: runs, failed runs, success rate,
 the objective's median, IQR and best, and the medians of Φ_int (deg²), Φ_f and Φ_max (deg),
 e_p (mm), e_o (deg), d_min (m), t_f (s), evaluations and wall time (s), and the largest distance
-(mm) between the rollout's final end-effector positions and those of the plan replayed through
-Pinocchio's forward dynamics. Medians are over the runs that finished (failed runs are only
-counted); the objective is Φ_int in deg² or t_f in s, as the scenario minimises.
+(mm) between the rollout's final end-effector positions and those of the plan replayed by
+Pinocchio (kinematic and dynamic, see :func:`experiments.runs.replay`). Medians are over the
+runs that finished (failed runs are only counted); the objective is Φ_int in deg² or t_f in s,
+as the scenario minimises.
 """
 
 from __future__ import annotations
@@ -55,8 +56,10 @@ def run_table(run_dir: Path) -> pd.DataFrame:
         for column, (key, scale) in COLUMNS.items():
             row[column] = _scaled(metrics.get(key), scale)
         replay = record.get("replay") or {}
-        row["replay_ee_mm"] = _scaled(replay.get("ee_pos_m"), 1e3)
-        row["replay_attitude_deg"] = _scaled(replay.get("attitude_rad"), 1 / DEG)
+        for kind in ("kinematic", "dynamic"):
+            row[f"replay_{kind}_ee_mm"] = _scaled(replay.get(f"{kind}_ee_pos_m"), 1e3)
+            row[f"replay_{kind}_attitude_deg"] = _scaled(replay.get(f"{kind}_attitude_rad"),
+                                                         1 / DEG)
         row["evaluations"] = result.get("nfev")
         row["iterations"] = result.get("nit")
         row["wall_time_s"] = result.get("wall_time")
@@ -82,7 +85,8 @@ def summary_table(table: pd.DataFrame) -> pd.DataFrame:
                "objective_best": _best(done)}
         for column in SUMMARY_MEDIANS:
             row[column] = done[column].astype(float).median()
-        row["replay_ee_max_mm"] = done["replay_ee_mm"].astype(float).max()
+        for kind in ("kinematic", "dynamic"):
+            row[f"replay_{kind}_max_mm"] = done[f"replay_{kind}_ee_mm"].astype(float).max()
         out.append(row)
     return pd.DataFrame(out)
 
@@ -101,7 +105,8 @@ HEADERS = {
     "phi_f_deg": "Φ_f (deg)", "phi_max_deg": "Φ_max (deg)", "e_p_mm": "e_p (mm)",
     "e_o_deg": "e_o (deg)", "d_min_m": "d_min (m)", "tf_s": "t_f (s)",
     "evaluations": "evaluations", "wall_time_s": "wall time (s)",
-    "replay_ee_max_mm": "Pinocchio replay Δe_p max (mm)",
+    "replay_kinematic_max_mm": "kinematic replay Δ max (mm)",
+    "replay_dynamic_max_mm": "dynamic replay Δ max (mm)",
 }
 
 
@@ -116,7 +121,8 @@ def write_tables(run_dir: Path) -> pd.DataFrame:
     caption = (f"{run_dir.name}: per scenario × solver; success per SPEC §4 (share of all runs); "
                "objective = Φ_int (deg²) or t_f (s); other columns are medians over finished "
                "runs; best = lowest objective of a successful run; replay = largest end-effector "
-               "difference to the plan replayed through Pinocchio's forward dynamics.")
+               "difference to the plan replayed by Pinocchio, kinematically (zero momentum) "
+               "and through its forward dynamics (open loop).")
     write_table(summary, out, "summary", caption, ".4g", HEADERS, latex=True)
     return summary
 

@@ -368,3 +368,13 @@ max_iterations = 10
                                       runs.arrays_of(remote.run_dir, run_id)["x"])
     assert json.loads((remote.run_dir / "manifest.json").read_text())["sessions"][0][
         "scheduler"] == cluster.scheduler_address
+
+
+def test_every_run_is_replayed_kinematically_by_pinocchio(tiny_run):
+    """Each run's plan, followed with zero momentum through Pinocchio's centroidal map
+    (solve_ivp), ends where the CasADi rollout says: a per-run check of the model."""
+    for record in runs.finished(tiny_run).values():
+        replay = record["replay"]
+        assert replay["kinematic_ee_pos_m"] <= 1e-5, record["id"]
+        assert replay["kinematic_attitude_rad"] <= 1e-6, record["id"]
+        assert np.isfinite(replay["dynamic_ee_pos_m"])

@@ -32,6 +32,7 @@ from experiments.config import RunSpec
 from problems.scenario import BASE_HALF, CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
 
+SOURCES = ("trajopt", "problems", "solvers", "experiments", "pyproject.toml")
 _problems: dict[str, problems.ScenarioProblem] = {}
 _solvers: dict[str, object] = {}
 
@@ -228,7 +229,8 @@ def _commit() -> dict:
         return out.stdout.strip() if out.returncode == 0 else None
 
     commit = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no")
+    # dirty: the code that runs differs from the commit (results being rewritten do not count)
+    status = git("status", "--porcelain", "--untracked-files=no", "--", *SOURCES)
     return {"commit": commit, "dirty": bool(status) if status is not None else None}
 
 

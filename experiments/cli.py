@@ -121,11 +121,6 @@ def _run(args) -> int:
     from experiments import config, sweep
 
     experiment = config.load(args.experiment)
-    if args.scheduler is not None:
-        try:
-            import distributed  # noqa: F401
-        except ImportError:
-            raise ImportError('--scheduler needs Dask: pip install -e ".[dask]"') from None
     outcome = sweep.sweep(experiment, args.out, jobs=args.jobs, scheduler=args.scheduler,
                           progress=not args.quiet)
     print(f"{outcome.run_dir}: {outcome.total} runs — {outcome.done} run now, "

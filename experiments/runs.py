@@ -31,6 +31,7 @@ import solvers
 from experiments.config import RunSpec
 from problems.scenario import BASE_HALF, CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
+from trajopt.trajectory import Trajectory
 
 SOURCES = ("trajopt", "problems", "solvers", "experiments", "pyproject.toml")
 _problems: dict[str, problems.ScenarioProblem] = {}
@@ -55,18 +56,17 @@ def solver_of(spec: RunSpec, problem) -> object:
 
 
 def prepare(scenario: str, options: dict, ipopt: list[dict],
-            threads: int | None = None) -> str | None:
+            threads: int | None = None) -> None:
     """Build (or load from the cache) the scenario's kernels and the IPOPT derivatives that
-    the runs will need, so that parallel runs do not compile the same code twice. Returns None,
-    or the error: the runs themselves then fail and record it."""
+    the runs will need, so that parallel runs do not compile the same code twice. An error is
+    left to the runs, which fail with it and record it."""
     try:
         problem = problem_of(scenario, options, threads)
         problem.evaluate(problem.lower[None, :])
         for settings in ipopt:
             solvers.Ipopt(**settings)._solver(problem)
-    except Exception as error:  # noqa: BLE001 (reported by the runs that need it)
-        return f"{type(error).__name__}: {error}"
-    return None
+    except Exception:  # noqa: BLE001 (each run of the scenario records the error)
+        pass
 
 
 def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple[dict, dict]:
@@ -84,12 +84,13 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
             "f", "violation", "feasible", "success", "status", "message", "nit", "nfev",
             "wall_time")}
         record["metrics"] = problem.metrics(result.x)
-        record["replay"] = replay(problem, result.x)
-        arrays = {"x": result.x, **measure(problem, result.x)}
+        traj = problem.rollout(result.x)
+        record["replay"] = replay(problem, traj)
+        arrays = {"x": result.x, **measure(problem, traj)}
         if "clearances" in arrays:  # d_min is checked at check_times; this is every node
             record["metrics"]["d_min_nodes"] = float(arrays["clearances"].min())
         arrays.update({f"history_{k}": np.asarray(v) for k, v in result.history.items()})
-        stage = result.info.get("ipopt") if isinstance(result.info, dict) else None
+        stage = result.info.get("ipopt")
         if stage is not None:
             arrays.update({f"ipopt_history_{k}": np.asarray(v) for k, v in stage.history.items()})
             record["result"]["ipopt_status"] = stage.status
@@ -113,8 +114,8 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
     return _plain(record), arrays
 
 
-def replay(problem, x: np.ndarray) -> dict[str, float]:
-    """The plan replayed independently by Pinocchio, against the CasADi rollout.
+def replay(problem, traj: Trajectory) -> dict[str, float]:
+    """The plan replayed independently by Pinocchio, against its CasADi rollout ``traj``.
 
     ``kinematic_*``: θ(t) followed with zero momentum (Pinocchio's centroidal map, solve_ivp);
     it checks the model. ``dynamic_*``: Pinocchio's forward dynamics (ABA) driven open loop by
@@ -125,7 +126,7 @@ def replay(problem, x: np.ndarray) -> dict[str, float]:
     """
     if problem.options.base == "fixed":
         return {}
-    robot, traj = problem.robot, problem.rollout(x)
+    robot = problem.robot
     motion = problem.bezier.motion(traj.control_points, traj.tf)
     quat = ref.replay_kinematics(robot, motion, traj.tf)
     base = ref.base_pose_from_com(robot, traj.theta[-1], quat,
@@ -144,14 +145,14 @@ def replay(problem, x: np.ndarray) -> dict[str, float]:
             "dynamic_attitude_rad": turn(dynamic["base_quat"])}
 
 
-def measure(problem, x: np.ndarray) -> dict[str, np.ndarray]:
-    """The arrays of a solution that the figures draw (SI units, Σ_I)."""
-    traj = problem.rollout(x)
+def measure(problem, traj: Trajectory) -> dict[str, np.ndarray]:
+    """The arrays of a solution's rollout ``traj`` that the figures draw (SI units, Σ_I)."""
     robot = problem.robot
     out = {k: np.asarray(v) for k, v in traj.__dict__.items() if v is not None}
     out["tf"] = np.float64(traj.tf)
-    if problem.clearance is not None:
-        out["clearances"] = np.array(problem.clearance.map(len(traj.t))(traj.theta.T))
+    clear = problem.clearances(traj.theta)
+    if clear is not None:
+        out["clearances"] = clear
     out["torques"] = ref.joint_torques(robot, traj.theta, traj.theta_dot, traj.theta_ddot,
                                        problem.options.base)
     out["arm_points"] = np.array([ref.arm_points(robot, th, q, r) for th, q, r in
@@ -169,8 +170,12 @@ def store(run_dir: Path, record: dict, arrays: dict) -> None:
     runs.mkdir(parents=True, exist_ok=True)
     if arrays:
         atomic_write(runs / f"{record['id']}.npz", lambda f: np.savez_compressed(f, **arrays))
-    atomic_write(runs / f"{record['id']}.json",
-            lambda f: f.write(json.dumps(record, indent=1, allow_nan=False).encode()))
+    write_json(runs / f"{record['id']}.json", record)
+
+
+def write_json(path: Path, data: dict) -> None:
+    """``data`` as indented, strict JSON (no NaN), written atomically."""
+    atomic_write(path, lambda f: f.write(json.dumps(data, indent=1, allow_nan=False).encode()))
 
 
 def finished(run_dir: Path) -> dict[str, dict]:

@@ -9,6 +9,7 @@ unfinished runs with it: the pool is restarted and they are submitted again, up 
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import multiprocessing
 import os
@@ -56,11 +57,10 @@ def open_run_dir(experiment: Experiment, out: Path) -> Path:
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "config.toml").write_text(experiment.text)
-        _write_manifest(run_dir, {"experiment": experiment.name,
-                                  "description": experiment.description,
-                                  "config_digest": experiment.digest,
-                                  "runs": len(experiment.runs), "created": runs.now(),
-                                  "versions": runs.versions(), "sessions": []})
+        runs.write_json(run_dir / "manifest.json", {
+            "experiment": experiment.name, "description": experiment.description,
+            "config_digest": experiment.digest, "runs": len(experiment.runs),
+            "created": runs.now(), "versions": runs.versions(), "sessions": []})
     for stale in (run_dir / "runs").glob(".*.tmp"):
         stale.unlink(missing_ok=True)
     return run_dir
@@ -78,6 +78,8 @@ def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
     jobs = jobs or os.cpu_count() or 1
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs!r}")
+    if scheduler is not None and importlib.util.find_spec("distributed") is None:
+        raise ImportError('a scheduler needs Dask: pip install -e ".[dask]"')
     run_dir = open_run_dir(experiment, out)
     done = runs.finished(run_dir)
     pending = [spec for spec in experiment.runs if spec.id not in done]
@@ -113,7 +115,7 @@ def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
                        interrupted=outcome.interrupted)
         manifest = json.loads((run_dir / "manifest.json").read_text())
         manifest["sessions"].append(session)
-        _write_manifest(run_dir, manifest)
+        runs.write_json(run_dir / "manifest.json", manifest)
     return outcome
 
 
@@ -179,11 +181,9 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
 
 def _on_dask(address: str, pending: list[RunSpec], name: str, threads: int, keep: Callable,
              progress: bool) -> None:
-    try:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
-    except ImportError as error:
-        raise ImportError('--scheduler needs Dask: pip install -e ".[dask]"') from error
+    from distributed import Client
+    from distributed import as_completed as dask_completed
+
     with Client(address, set_as_default=False) as client:
         builds = [client.submit(runs.prepare, *p, threads, pure=False)
                   for p in _preparations(pending)]
@@ -204,8 +204,3 @@ def _on_dask(address: str, pending: list[RunSpec], name: str, threads: int, keep
         except BaseException:
             client.cancel(list(futures))
             raise
-
-
-def _write_manifest(run_dir: Path, manifest: dict) -> None:
-    runs.atomic_write(run_dir / "manifest.json",
-                 lambda f: f.write(json.dumps(manifest, indent=1).encode()))

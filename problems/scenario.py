@@ -260,10 +260,17 @@ class ScenarioProblem(Problem):
         x = self.check_batch(x, "x")[0]
         p = self.bezier.control_points(x)
         traj = self.rollout_model.trajectory(p, self.execution_time(x))
-        if self.clearance is None:
+        clear = self.clearances(traj.theta)
+        if clear is None:
             return traj
-        clear = np.array(self.clearance.map(len(traj.t))(traj.theta.T))
         return Trajectory(**{**traj.__dict__, "d_min": clear.min(axis=0)})
+
+    def clearances(self, theta: np.ndarray) -> np.ndarray | None:
+        """Clearance (m) of every checked capsule pair (rows, in the order of ``pair_names``)
+        at each row of joint angles θ (K, n_joints): (n_pairs, K); None without checks."""
+        if self.clearance is None:
+            return None
+        return np.array(self.clearance.map(len(theta))(np.asarray(theta).T))
 
     def metrics(self, x: np.ndarray, torques: bool = True) -> dict:
         """The table's columns for x (SI units, rad) and ``success`` per SPEC §4.

@@ -25,9 +25,9 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
 from experiments import runs  # noqa: E402
+from problems.options import DEG  # noqa: E402
 from trajopt.trajectory import Trajectory  # noqa: E402
 
-DEG = 180 / np.pi
 ARM_COLOURS = ("tab:blue", "tab:orange")
 NAMES = ("convergence", "joint_angles", "joint_rates", "base_attitude", "ee_paths", "snapshots",
          "distances", "torques")
@@ -57,10 +57,11 @@ def figures(run_dir: Path, run_id: str, out: Path | None = None) -> list[Path]:
     """Every figure of run ``run_id``, as PNG and PDF, in ``out`` (default
     ``<run_dir>/figures/<run_id>``); returns the paths written."""
     run_dir = Path(run_dir)
-    record, data = _load(run_dir, run_id)
+    done = runs.finished(run_dir)
+    record, data = _load(run_dir, run_id, done)
     out = Path(out) if out else run_dir / "figures" / run_id
     out.mkdir(parents=True, exist_ok=True)
-    draw = {"convergence": lambda: _convergence(run_dir, record),
+    draw = {"convergence": lambda: _convergence(run_dir, record, done),
             "joint_angles": lambda: _joint_angles(record, data),
             "joint_rates": lambda: _joint_rates(record, data),
             "base_attitude": lambda: _base_attitude(record, data),
@@ -90,13 +91,13 @@ def animate(run_dir: Path, run_id: str, out: Path | None = None, fps: int = 10) 
     if not isinstance(fps, int) or isinstance(fps, bool) or fps < 1:
         raise ValueError(f"fps must be an integer >= 1, got {fps!r}")
     run_dir = Path(run_dir)
-    record, data = _load(run_dir, run_id)
+    record, data = _load(run_dir, run_id, runs.finished(run_dir))
     out = Path(out) if out else run_dir / "figures" / run_id / "motion.gif"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig = plt.figure(figsize=(5.5, 5))
     ax = fig.add_subplot(projection="3d")
     limits = _scene_limits(record, data)
-    angle = _trajectory(data).attitude_angle() * DEG
+    angle = _trajectory(data).attitude_angle() / DEG
 
     def frame(k: int):
         ax.clear()
@@ -113,8 +114,8 @@ def animate(run_dir: Path, run_id: str, out: Path | None = None, fps: int = 10) 
 # -- loading --------------------------------------------------------------------------------
 
 
-def _load(run_dir: Path, run_id: str) -> tuple[dict, dict]:
-    done = runs.finished(run_dir)
+def _load(run_dir: Path, run_id: str, done: dict[str, dict]) -> tuple[dict, dict]:
+    """The record and arrays of ``run_id`` among the finished runs ``done``."""
     if run_id not in done:
         raise ValueError(f"run {run_id!r} is not a finished run in {run_dir}; finished runs: "
                          f"{sorted(done)[:20]}{' …' if len(done) > 20 else ''}")
@@ -135,13 +136,13 @@ def _trajectory(data: dict) -> Trajectory:
 # -- the figures ------------------------------------------------------------------------------
 
 
-def _convergence(run_dir: Path, record: dict):
+def _convergence(run_dir: Path, record: dict, done: dict[str, dict]):
     """Left: the swarm's best feasible cost and best violation per iteration (median and IQR
     over the scenario's seeds, per solver); right: IPOPT's cost and primal infeasibility."""
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex="col")
     swarm: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     polish: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-    for r in runs.finished(run_dir).values():
+    for r in done.values():
         if r["scenario"] != record["scenario"]:
             continue
         a = runs.arrays_of(run_dir, r["id"])
@@ -193,21 +194,31 @@ def _median_band(ax, curves, colour: str, label: str) -> None:
         ax.fill_between(it, q25, q75, color=colour, alpha=0.25, label=f"{label}: IQR")
 
 
-def _joint_angles(record: dict, data: dict):
+def _per_arm(record: dict, data: dict, values: np.ndarray, ylabel: str, legend: str,
+             limits: tuple[np.ndarray, np.ndarray] | None = None):
+    """One panel per arm of ``values`` (K, n_joints) against time; ``legend`` names joint i by
+    ``legend.format(i)``; ``limits`` (lower, upper per joint) are drawn dashed."""
     arms = _arm_slices(record, data)
     fig, axes = plt.subplots(len(arms), 1, figsize=(8, 3.2 * len(arms)), sharex=True,
                              squeeze=False)
     for ax, (name, s) in zip(axes[:, 0], arms, strict=True):
-        lines = ax.plot(data["t"], data["theta"][:, s] * DEG)
-        lo, hi = data["joint_lower"][s].min() * DEG, data["joint_upper"][s].max() * DEG
-        ax.axhline(lo, color="k", ls="--", lw=0.8)
-        ax.axhline(hi, color="k", ls="--", lw=0.8)
-        ax.set_ylabel(f"arm {name}: θ (deg)")
-        ax.legend(lines + [ax.lines[-1]], [f"θ{i + 1}" for i in range(len(lines))]
-                  + [f"limits ({lo:.0f}°, {hi:.0f}°)"], fontsize=7, loc="upper left",
-                  bbox_to_anchor=(1.01, 1.0))
+        lines = ax.plot(data["t"], values[:, s])
+        labels = [legend.format(i + 1) for i in range(len(lines))]
+        if limits is not None:
+            lo, hi = limits[0][s].min(), limits[1][s].max()
+            ax.axhline(lo, color="k", ls="--", lw=0.8)
+            ax.axhline(hi, color="k", ls="--", lw=0.8)
+            lines.append(ax.lines[-1])
+            labels.append(f"limits ({lo:.0f}°, {hi:.0f}°)")
+        ax.set_ylabel(f"arm {name}: {ylabel}")
+        ax.legend(lines, labels, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axes[-1, 0].set_xlabel("time (s)")
     return fig
+
+
+def _joint_angles(record: dict, data: dict):
+    return _per_arm(record, data, data["theta"] / DEG, "θ (deg)", "θ{}",
+                    (data["joint_lower"] / DEG, data["joint_upper"] / DEG))
 
 
 def _joint_rates(record: dict, data: dict):
@@ -219,8 +230,8 @@ def _joint_rates(record: dict, data: dict):
                 ("theta_dot", "vel_limit", "θ̇ (deg/s)"),
                 ("theta_ddot", "acc_limit", "θ̈ (deg/s²)"))):
             ax = axes[row, col]
-            lines = ax.plot(data["t"], data[key][:, s] * DEG, lw=1)
-            bound = data[limit][s].min() * DEG
+            lines = ax.plot(data["t"], data[key][:, s] / DEG, lw=1)
+            bound = data[limit][s].min() / DEG
             ax.axhline(bound, color="r", ls="--", lw=0.9)
             ax.axhline(-bound, color="r", ls="--", lw=0.9)
             ax.set_ylabel(f"arm {name}: {label}")
@@ -235,13 +246,13 @@ def _joint_rates(record: dict, data: dict):
 def _base_attitude(record: dict, data: dict):
     fig, ax = plt.subplots(figsize=(8, 4))
     traj = _trajectory(data)
-    rpy = traj.attitude_rpy() * DEG
+    rpy = traj.attitude_rpy() / DEG
     for i, name in enumerate(("roll", "pitch", "yaw")):
         ax.plot(data["t"], rpy[:, i], label=name)
-    ax.plot(data["t"], traj.attitude_angle() * DEG, "k--", lw=1, label="δφ (rotation angle)")
+    ax.plot(data["t"], traj.attitude_angle() / DEG, "k--", lw=1, label="δφ (rotation angle)")
     geometry = record["geometry"]
     if geometry.get("reactionless"):
-        limit = geometry["phi_f_max"] * DEG
+        limit = geometry["phi_f_max"] / DEG
         ax.plot([data["t"][-1]], [limit], "rv", label=f"Φ_f limit {limit:.2g}° at t_f")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("base attitude relative to t = 0 (deg)")
@@ -304,16 +315,7 @@ def _distances(record: dict, data: dict):
 
 
 def _torques(record: dict, data: dict):
-    arms = _arm_slices(record, data)
-    fig, axes = plt.subplots(len(arms), 1, figsize=(8, 3.2 * len(arms)), sharex=True,
-                             squeeze=False)
-    for ax, (name, s) in zip(axes[:, 0], arms, strict=True):
-        lines = ax.plot(data["t"], data["torques"][:, s])
-        ax.set_ylabel(f"arm {name}: τ (N·m)")
-        ax.legend(lines, [f"joint {i + 1}" for i in range(len(lines))], fontsize=7,
-                  loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    axes[-1, 0].set_xlabel("time (s)")
-    return fig
+    return _per_arm(record, data, data["torques"], "τ (N·m)", "joint {}")
 
 
 # -- 3D drawing -------------------------------------------------------------------------------

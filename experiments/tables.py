@@ -15,13 +15,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from experiments import runs
 from experiments.report import write_table
+from problems.options import DEG
 
-DEG = np.pi / 180
 # run-table column: (metric key, factor from SI to the display unit)
 COLUMNS = {
     "phi_int_deg2": ("phi_int", 1 / DEG**2),

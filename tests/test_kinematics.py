@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 from conftest import model, robot
 
-ROBOTS = ["dasr7", "single_arm", "planar2"]
+ROBOTS = ["dasr7", "single_arm", "planar2", "panda_pair", "kinova"]  # the last two: real URDFs
 N_CONFIGS = 50
 
 

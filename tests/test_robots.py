@@ -50,7 +50,7 @@ def test_variants():
     assert robot("single_arm").n_joints == 7
     planar = robot("planar2")
     assert planar.n_joints == 2 and planar.total_mass == pytest.approx(120.0)
-    assert set(names()) == {"dasr7", "single_arm", "planar2"}
+    assert set(names()) == {"dasr7", "single_arm", "planar2", "panda_pair", "kinova"}
 
 
 def test_bad_robot_inputs(tmp_path):

@@ -1,7 +1,16 @@
-"""A robot: a Pinocchio model with a free-flyer root, its arms, end effectors and joint limits."""
+"""A robot: a Pinocchio model with a free-flyer root, its arms, end effectors and joint limits.
+
+Real URDFs carry more than arms: gripper fingers (prismatic), heads and torso joints, continuous
+joints. :class:`Robot` locks the joints it is told to (Pinocchio's reduced model, at their neutral
+value or a given one) and reads continuous joints as revolute joints with a documented range, so
+that θ holds one angle per moving joint.
+"""
 
 from __future__ import annotations
 
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,6 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+CONTINUOUS_RANGE = math.pi  # rad: a continuous joint moves in [−π, π] unless told otherwise
 
 
 @dataclass(frozen=True)
@@ -23,40 +34,69 @@ class Arm:
 class Robot:
     """A tree of revolute joints on a floating base, loaded from URDF by Pinocchio.
 
-    The Pinocchio model has a free-flyer root joint (configuration ``[r_b, quat_xyzw, θ]``,
-    velocity ``[v_b, ω_b, θ̇]`` in the base frame Σ_b) and zero gravity.  Joint limits come from
-    the URDF (rad, rad/s); the acceleration limit (rad/s²) is not a URDF field and is given here.
+    The URDF's root link is the base; its frame is Σ_b.  The Pinocchio model has a free-flyer
+    root joint (configuration ``[r_b, quat_xyzw, θ]``, velocity ``[v_b, ω_b, θ̇]`` in Σ_b) and zero
+    gravity.  Joint limits come from the URDF (rad, rad/s); the acceleration limit (rad/s²) is not
+    a URDF field and is given here.
 
     Args:
         urdf: path of the URDF file.
-        ee_frames: names of the end-effector frames, one per arm, in arm order.
-        acc_limit: joint acceleration bound, rad/s² (scalar or one per joint).
-        name: a short name for messages and cache keys.
+        ee_frames: names of the end-effector frames (any Pinocchio frame: a link or a fixed
+            joint's frame), one per arm, in arm order.
+        acc_limit: joint acceleration bound, rad/s² (scalar or one per moving joint).
+        locked_joints: joints held fixed and removed from θ (grippers, heads, torso lifts): a
+            sequence of joint names, held at their neutral value (0), or a mapping from name to
+            the value to hold (rad or m).
+        name: a short name for messages and cache keys (default: the file's stem).
+        arm_names: one short name per arm (default: each end-effector frame's name without a
+            trailing ``_ee``); they label the per-arm columns of the metrics.
+        vel_limit: joint rate bound, rad/s (scalar or one per moving joint), replacing the URDF's
+            velocity limits (which are often an arm's hardware limits, not a planning bound).
+        continuous_range: a continuous joint (no position limits in URDF) moves as a revolute
+            joint in [−continuous_range, +continuous_range], rad (default π: one turn).
+
+    A prismatic, planar, spherical or floating joint that is not locked is an error; so are
+    unknown names in ``locked_joints`` and a missing end-effector frame (the message lists the
+    valid names).
     """
 
     def __init__(
         self,
         urdf: str | Path,
-        ee_frames: list[str],
+        ee_frames: Sequence[str],
         acc_limit: float | np.ndarray,
+        *,
+        locked_joints: Sequence[str] | Mapping[str, float] = (),
         name: str | None = None,
+        arm_names: Sequence[str] | None = None,
+        vel_limit: float | np.ndarray | None = None,
+        continuous_range: float = CONTINUOUS_RANGE,
     ) -> None:
         self.urdf = Path(urdf)
         self.name = name or self.urdf.stem
         if not self.urdf.is_file():
             raise FileNotFoundError(f"URDF file not found: {self.urdf}")
+        if not (isinstance(continuous_range, int | float) and math.isfinite(continuous_range)
+                and 0 < continuous_range):
+            raise ValueError(f"continuous_range must be a positive finite number (rad), got "
+                             f"{continuous_range!r}")
+        xml = continuous_as_revolute(self.urdf, float(continuous_range))
         try:
-            model = pin.buildModelFromUrdf(str(self.urdf), pin.JointModelFreeFlyer())
+            model = pin.buildModelFromXML(xml, pin.JointModelFreeFlyer())
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f"{self.urdf}: cannot be parsed as URDF: {exc}") from exc
+        model = self._locked(model, locked_joints)
         model.gravity = pin.Motion.Zero()
         for i in range(2, model.njoints):
             kind = model.joints[i].shortname()
+            if kind in PRISMATIC:
+                raise ValueError(
+                    f"{self.urdf}: joint '{model.names[i]}' is prismatic ({kind}); only revolute "
+                    f"joints move here: lock it with locked_joints=[{model.names[i]!r}, ...]")
             if kind not in REVOLUTE:
                 raise ValueError(
-                    f"{self.urdf}: joint '{model.names[i]}' is {kind}; only revolute joints "
-                    "on a floating base are supported"
-                )
+                    f"{self.urdf}: joint '{model.names[i]}' is {kind}; only revolute and "
+                    "continuous joints move on a floating base: lock it with locked_joints")
         self.model = model
         self.data = model.createData()  # scratch for numeric Pinocchio calls; not thread safe
         self.n_joints = model.nv - 6
@@ -64,22 +104,67 @@ class Robot:
         self.lower = np.array(model.lowerPositionLimit[7:], dtype=float)
         self.upper = np.array(model.upperPositionLimit[7:], dtype=float)
         self.vel_limit = np.array(model.velocityLimit[6:], dtype=float)
-        self.acc_limit = np.broadcast_to(np.asarray(acc_limit, dtype=float),
-                                         (self.n_joints,)).copy()
+        if vel_limit is not None:
+            self.vel_limit = self._per_joint("vel_limit", vel_limit)
+        self.acc_limit = self._per_joint("acc_limit", acc_limit)
         for field, values in (("velocity limit", self.vel_limit),
                               ("acceleration limit", self.acc_limit)):
             bad = ~(np.isfinite(values) & (values > 0))
             if bad.any():
                 j = int(np.argmax(bad))
+                hint = "vel_limit" if field == "velocity limit" else "acc_limit"
                 raise ValueError(f"{self.urdf}: {field} of joint '{self.joint_names[j]}' "
-                                 f"must be positive and finite, got {values[j]!r}")
+                                 f"must be positive and finite, got {values[j]!r} (set it "
+                                 f"with {hint}=...)")
         if not np.all(self.lower < self.upper):
             j = int(np.argmax(~(self.lower < self.upper)))
             raise ValueError(f"{self.urdf}: joint '{self.joint_names[j]}' has lower limit "
                              f"{self.lower[j]!r} not below upper limit {self.upper[j]!r}")
-        self.arms = tuple(self._arm(frame) for frame in ee_frames)
+        if isinstance(ee_frames, str) or not len(ee_frames):
+            raise ValueError(f"ee_frames must be a non-empty list of frame names, got "
+                             f"{ee_frames!r}")
+        if arm_names is None:
+            arm_names = [frame.removesuffix("_ee") for frame in ee_frames]
+        if isinstance(arm_names, str) or len(arm_names) != len(ee_frames) \
+                or len(set(arm_names)) != len(arm_names):
+            raise ValueError(f"arm_names must be {len(ee_frames)} distinct names, one per "
+                             f"end-effector frame, got {arm_names!r}")
+        self.arms = tuple(self._arm(frame, arm)
+                          for frame, arm in zip(ee_frames, arm_names, strict=True))
 
-    def _arm(self, frame_name: str) -> Arm:
+    def _locked(self, model: pin.Model, locked: Sequence[str] | Mapping[str, float]) -> pin.Model:
+        """``model`` with the ``locked`` joints removed (Pinocchio's reduced model)."""
+        if isinstance(locked, str):
+            raise ValueError(f"locked_joints must be a list of joint names, got {locked!r}")
+        values = dict(locked) if isinstance(locked, Mapping) else dict.fromkeys(locked)
+        if not values:
+            return model
+        valid = [model.names[i] for i in range(2, model.njoints)]
+        unknown = [j for j in values if j not in valid]
+        if unknown:
+            raise ValueError(f"{self.urdf}: locked_joints names unknown joint(s) {unknown}; "
+                             f"the joints are {valid}")
+        q = pin.neutral(model)
+        ids = []
+        for joint, value in values.items():
+            i = model.getJointId(joint)
+            ids.append(i)
+            if value is not None:
+                if model.joints[i].nq != 1 or not math.isfinite(float(value)):
+                    raise ValueError(f"{self.urdf}: locked joint {joint!r} must be held at one "
+                                     f"finite value, got {value!r}")
+                q[model.joints[i].idx_q] = float(value)
+        return pin.buildReducedModel(model, ids, q)
+
+    def _per_joint(self, field: str, value: float | np.ndarray) -> np.ndarray:
+        """A per-joint bound from a scalar or an array of one value per moving joint."""
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim > 1 or arr.size not in (1, self.n_joints):
+            raise ValueError(f"{field} must be a number or one value per moving joint "
+                             f"({self.n_joints}), got shape {arr.shape}")
+        return np.broadcast_to(arr.reshape(-1), (self.n_joints,)).copy()
+
+    def _arm(self, frame_name: str, arm_name: str) -> Arm:
         if not self.model.existFrame(frame_name):
             names = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
             raise ValueError(f"{self.urdf}: no end-effector frame '{frame_name}'; "
@@ -90,7 +175,10 @@ class Robot:
         while joint > 1:
             chain.append(joint - 2)
             joint = self.model.parents[joint]
-        return Arm(frame_name.removesuffix("_ee"), tuple(reversed(chain)), fid)
+        if not chain:
+            raise ValueError(f"{self.urdf}: end-effector frame '{frame_name}' is on the base; "
+                             "no joint moves it")
+        return Arm(arm_name, tuple(reversed(chain)), fid)
 
     @property
     def total_mass(self) -> float:
@@ -113,3 +201,25 @@ class Robot:
     def __repr__(self) -> str:
         return (f"Robot({self.name!r}, n_joints={self.n_joints}, "
                 f"arms={[a.name for a in self.arms]})")
+
+
+def continuous_as_revolute(urdf: Path, limit: float) -> str:
+    """The URDF text of ``urdf`` with every continuous joint made revolute in [−limit, limit].
+
+    Pinocchio models a continuous joint with two configuration entries (cos θ, sin θ); as a
+    revolute joint it has one, θ, like every other joint of the planner.
+    """
+    try:
+        tree = ET.parse(urdf)
+    except ET.ParseError as exc:
+        raise ValueError(f"{urdf}: cannot be parsed as URDF: {exc}") from exc
+    for joint in tree.getroot().iter("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        lim = joint.find("limit")
+        if lim is None:
+            lim = ET.SubElement(joint, "limit", effort="0")
+        lim.set("lower", repr(-limit))
+        lim.set("upper", repr(limit))
+    return ET.tostring(tree.getroot(), encoding="unicode")

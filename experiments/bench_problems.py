@@ -19,7 +19,6 @@ import numpy as np
 
 import problems
 from experiments.bench_rollout import cpu_name, rate, report
-from problems.scenario import BASE_HALF, CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
 
 
@@ -55,8 +54,8 @@ def main(argv: list[str] | None = None) -> float:
     X = np.clip(guess + rng.normal(size=(args.batch, fast.n_var)) * 0.1 * (fast.upper
                                                                          - fast.lower),
                 fast.lower, fast.upper)
-    geom = ref.capsule_geometry(fast.robot, fast.scenario.capsule_links, CAPSULE_RADIUS,
-                                BASE_HALF)
+    geom = ref.capsule_geometry(fast.robot, fast.scenario.capsule_links,
+                                fast.scenario.capsule_radius, fast.scenario.base_box)
     print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs; dual_arm_reach: {fast.n_var} "
           f"variables, {fast.n_con} constraints, N = {fast.options.steps}, "
           f"{fast.options.check_times} check times")

@@ -330,10 +330,11 @@ def _box_faces(center: np.ndarray, quat: np.ndarray, half: np.ndarray) -> list[n
 
 def _draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> None:
     g = record["geometry"]
-    box = Poly3DCollection(_box_faces(data["base_pos"][k], data["base_quat"][k],
-                                      np.array(g["base_half"])),
-                           facecolor="lightgrey", edgecolor="k", alpha=0.35, lw=0.6)
-    ax.add_collection3d(box)
+    if g["base_half"] is not None:
+        box = Poly3DCollection(_box_faces(data["base_pos"][k], data["base_quat"][k],
+                                          np.array(g["base_half"])),
+                               facecolor="lightgrey", edgecolor="k", alpha=0.35, lw=0.6)
+        ax.add_collection3d(box)
     checked = set(g["capsule_links"])
     for a, points in enumerate(data["arm_points"][k]):
         c = ARM_COLOURS[a % 2]
@@ -351,7 +352,7 @@ def _draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> Non
 
 
 def _scene_limits(record: dict, data: dict) -> np.ndarray:
-    half = np.array(record["geometry"]["base_half"])
+    half = np.array(record["geometry"]["base_half"] or (0.0, 0.0, 0.0))
     points = np.concatenate([data["arm_points"].reshape(-1, 3), data["goal_pos"].reshape(-1, 3),
                              data["base_pos"] + half, data["base_pos"] - half])
     lo, hi = points.min(axis=0) - 0.2, points.max(axis=0) + 0.2

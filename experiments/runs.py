@@ -29,7 +29,6 @@ from scipy.spatial.transform import Rotation
 import problems
 import solvers
 from experiments.config import RunSpec
-from problems.scenario import BASE_HALF, CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
 from trajopt.trajectory import Trajectory
 
@@ -100,7 +99,9 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
                               "check_times": problem.options.check_times,
                               "phi_f_max": problem.options.phi_f_max,
                               "reactionless": problem.scenario.reactionless,
-                              "capsule_radius": CAPSULE_RADIUS, "base_half": list(BASE_HALF),
+                              "capsule_radius": problem.scenario.capsule_radius,
+                              "base_half": (None if problem.scenario.base_box is None
+                                            else list(problem.scenario.base_box)),
                               "capsule_links": list(problem.scenario.capsule_links),
                               "arms": [a.name for a in problem.robot.arms],
                               "objective": problem.scenario.objective,

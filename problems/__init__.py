@@ -1,4 +1,5 @@
-"""Planning problems: the scenarios of SPEC §4 and problems from plain Python functions.
+"""Planning problems: the scenarios of SPEC §4, your own robot and task (:func:`define`), and
+problems from plain Python functions.
 
 >>> import problems
 >>> p = problems.get("dual_arm_reach")
@@ -8,11 +9,13 @@
 from __future__ import annotations
 
 from problems.catalog import SCENARIOS
+from problems.define import define
 from problems.problem import FunctionProblem, Problem, from_functions
 from problems.scenario import NLP, ScenarioProblem
+from problems.tasks import Pose
 
-__all__ = ["NLP", "FunctionProblem", "Problem", "ScenarioProblem", "from_functions", "get",
-           "names"]
+__all__ = ["NLP", "FunctionProblem", "Pose", "Problem", "ScenarioProblem", "define",
+           "from_functions", "get", "names"]
 
 
 def names() -> list[str]:

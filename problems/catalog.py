@@ -1,4 +1,4 @@
-"""The scenarios of SPEC §4."""
+"""The scenarios of SPEC §4, stated through :func:`problems.define.statement` like any user's."""
 
 from __future__ import annotations
 
@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
+from problems.define import statement
 from problems.scenario import Scenario
-from problems.tasks import StaticTargets, TumblingTarget
+from problems.tasks import TumblingTarget
 
 ARM0 = (0.0, 45.0, 0.0, -90.0, 0.0, 45.0, 0.0)  # deg
 STAR_A = (20.0, 60.0, -30.0, -100.0, 15.0, 40.0, 10.0)
@@ -20,28 +21,28 @@ def rad(*deg: float) -> np.ndarray:
 
 
 TUMBLING = TumblingTarget(center=(3.3, 0.0, 0.0), spin_rate=math.radians(2.0),
-                          grasps=((-0.3, 0.3, 0.0), (-0.3, -0.3, 0.0)), grasp_rot=GRASP_ROT,
-                          half_size=0.3)
+                           grasps=((-0.3, 0.3, 0.0), (-0.3, -0.3, 0.0)), grasp_rot=GRASP_ROT,
+                           half_size=0.3)
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
-    Scenario("dual_arm_reach", "dasr7", rad(*ARM0, *ARM0),
-             StaticTargets(rad(*STAR_A, *STAR_B)), "phi_int",
-             "DASR-7, both arms to the poses of θ*ᵃ, θ*ᵇ; min Φ_int"),
-    Scenario("dual_arm_reactionless", "dasr7", rad(*ARM0, *ARM0),
-             StaticTargets(rad(*STAR_A, *STAR_B)), "tf",
-             "DASR-7, both arms to the poses of θ*ᵃ, θ*ᵇ with Φ_f ≤ 0.1°; min t_f",
-             reactionless=True),
-    Scenario("dual_arm_capture", "dasr7", rad(*ARM0, *ARM0), TUMBLING, "phi_int",
-             "DASR-7, both arms meet the grasp frames of a target spinning at 2°/s at "
-             "t_f ∈ [20, 120] s, with its velocity; min Φ_int",
-             end="velocity", defaults={"tf_mode": "variable", "tf_bounds": (20.0, 120.0)}),
-    Scenario("single_arm_reach", "single_arm", rad(*ARM0), StaticTargets(rad(*STAR_A)),
-             "phi_int", "single-arm robot, arm a to the pose of θ*ᵃ; min Φ_int"),
+    statement("dual_arm_reach", "dasr7", rad(*ARM0, *ARM0),
+              rad(*STAR_A, *STAR_B), "phi_int",
+              "DASR-7, both arms to the poses of θ*ᵃ, θ*ᵇ; min Φ_int"),
+    statement("dual_arm_reactionless", "dasr7", rad(*ARM0, *ARM0),
+              rad(*STAR_A, *STAR_B), "tf",
+              "DASR-7, both arms to the poses of θ*ᵃ, θ*ᵇ with Φ_f ≤ 0.1°; min t_f",
+              reactionless=True),
+    statement("dual_arm_capture", "dasr7", rad(*ARM0, *ARM0), TUMBLING, "phi_int",
+              "DASR-7, both arms meet the grasp frames of a target spinning at 2°/s at "
+              "t_f ∈ [20, 120] s, with its velocity; min Φ_int",
+              end="velocity", defaults={"tf_mode": "variable", "tf_bounds": (20.0, 120.0)}),
+    statement("single_arm_reach", "single_arm", rad(*ARM0), rad(*STAR_A),
+              "phi_int", "single-arm robot, arm a to the pose of θ*ᵃ; min Φ_int"),
     # SPEC §4 names θ* = (100°, −40°); with the base floating, that point lies beyond what a
     # degree-6 curve reaches within ±170° (best e_p 0.173 m, by the PSO and IPOPT alike), so
     # the nearest reachable target is used: joint 2 at −60°.
-    Scenario("planar_reach", "planar2", rad(30.0, 60.0), StaticTargets(rad(100.0, -60.0)),
-             "phi_int", "planar two-link robot, end-effector position to that of θ* = (100°, "
-             "−60°); min Φ_int", orientation=False, capsule_links=(),
-             defaults={"degree": 6}),
+    statement("planar_reach", "planar2", rad(30.0, 60.0), rad(100.0, -60.0),
+              "phi_int", "planar two-link robot, end-effector position to that of θ* = (100°, "
+              "−60°); min Φ_int", orientation=False, capsule_links=(),
+              defaults={"degree": 6}),
 )}

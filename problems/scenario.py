@@ -26,13 +26,14 @@ from scipy.optimize import least_squares
 from problems.options import DEG, Options, make_options
 from problems.problem import Problem
 from problems.robots import load
-from problems.tasks import StaticTargets, TumblingTarget
+from problems.tasks import PoseTargets, StaticTargets, TumblingTarget
 from trajopt import pinocchio_reference as ref
 from trajopt.batch import BatchedFunction
 from trajopt.bezier import BezierJoints, bernstein, derivative_basis
 from trajopt.codegen import compile_function
 from trajopt.distance import capsule_pairs, segment_box, segment_segment
 from trajopt.kinematics import FreeFloatingModel
+from trajopt.robot import Robot
 from trajopt.rollout import Rollout
 from trajopt.spatial import quat_to_rotation
 from trajopt.trajectory import Trajectory
@@ -51,26 +52,32 @@ class Scenario:
 
     Attributes:
         name: registry name.
-        robot: bundled robot name.
+        robot: a :class:`~trajopt.robot.Robot`, or the name of a bundled one.
         theta0: initial joint angles, rad.
         task: the goal frames per arm.
         objective: ``"phi_int"`` (Φ_int = ∫₀¹ δφ² dτ, rad²) or ``"tf"`` (execution time, s).
         description: one line for listings.
         orientation: whether the task includes the end-effector orientation.
-        capsule_links: links (1-based, per arm) whose capsules are checked; () for none.
+        capsule_links: links (1-based, per arm) whose capsules are checked; () for none. Link k
+            of an arm runs from its joint k to joint k+1 (the end effector for the last).
+        capsule_radius: radius of every link capsule, m.
+        base_box: half extents of the base box in Σ_b (centred at its origin), m; None skips the
+            arm–base checks.
         reactionless: constrain Φ_f ≤ ``phi_f_max``.
         end: Bézier end condition (``"rest"`` or ``"velocity"`` for capture).
         defaults: option defaults of this scenario (overridden by the user's options).
     """
 
     name: str
-    robot: str
+    robot: str | Robot
     theta0: np.ndarray
-    task: StaticTargets | TumblingTarget
+    task: StaticTargets | PoseTargets | TumblingTarget
     objective: str
     description: str
     orientation: bool = True
     capsule_links: tuple[int, ...] = (3, 4, 5, 6, 7)
+    capsule_radius: float = CAPSULE_RADIUS
+    base_box: tuple[float, float, float] | None = BASE_HALF
     reactionless: bool = False
     end: str = "rest"
     defaults: dict = field(default_factory=dict)
@@ -114,7 +121,7 @@ class ScenarioProblem(Problem):
         self.options: Options = make_options(scenario.defaults, options)
         opts = self.options
         self.name = scenario.name if opts.base == "floating" else f"{scenario.name}[fixed]"
-        self.robot = load(scenario.robot)
+        self.robot = load(scenario.robot) if isinstance(scenario.robot, str) else scenario.robot
         self.model = FreeFloatingModel(self.robot, opts.base)
         r = self.robot
         self.bezier = BezierJoints(scenario.theta0, r.lower, r.upper, r.vel_limit, r.acc_limit,
@@ -154,14 +161,14 @@ class ScenarioProblem(Problem):
 
         dist, self.pair_names = [], []
         arm_names = [arm.name for arm in self.robot.arms]
-        for first, second in capsule_pairs(len(ends), links):
+        radius, box = self.scenario.capsule_radius, self.scenario.base_box
+        for first, second in capsule_pairs(len(ends), links, base=box is not None):
             label = f"{arm_names[first[0]]}{first[1]}-"
             if second is None:
-                dist.append(segment_box(*segment(first), np.array(BASE_HALF)) - CAPSULE_RADIUS)
+                dist.append(segment_box(*segment(first), np.array(box)) - radius)
                 self.pair_names.append(label + "base")
             else:
-                dist.append(segment_segment(*segment(first), *segment(second))
-                            - 2 * CAPSULE_RADIUS)
+                dist.append(segment_segment(*segment(first), *segment(second)) - 2 * radius)
                 self.pair_names.append(label + f"{arm_names[second[0]]}{second[1]}")
         return ca.Function("clearance", [theta], [ca.vertcat(*dist)])
 

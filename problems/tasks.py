@@ -42,6 +42,51 @@ class StaticTargets:
                 for a in range(model.n_arms)]
 
 
+@dataclass(frozen=True)
+class Pose:
+    """A goal pose of one end effector in Σ_I.
+
+    Attributes:
+        position: m, shape (3,).
+        rotation: end-effector frame → Σ_I, a 3×3 rotation matrix.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+
+    def checked(self, field: str) -> Pose:
+        """A float copy, or ValueError naming ``field``: finite, shapes (3,) and (3, 3), and a
+        rotation (orthonormal to 1e-6, determinant +1)."""
+        try:
+            pos = np.array(self.position, dtype=float)
+            rot = np.array(self.rotation, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{field} must hold numbers, got {self!r}") from None
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"{field}.position must be 3 finite numbers (m), got "
+                             f"{self.position!r}")
+        if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
+            raise ValueError(f"{field}.rotation must be a finite 3x3 matrix, got "
+                             f"{self.rotation!r}")
+        if np.abs(rot.T @ rot - np.eye(3)).max() > 1e-6 or np.linalg.det(rot) < 0:
+            raise ValueError(f"{field}.rotation is not a rotation (RᵀR = I, det R = +1 to "
+                             f"1e-6), got {rot.tolist()!r}")
+        return Pose(pos, rot)
+
+
+@dataclass(frozen=True)
+class PoseTargets:
+    """Targets given as one :class:`Pose` per arm, in Σ_I."""
+
+    poses: tuple[Pose, ...]
+
+    moving = False
+
+    def frames(self, model: FreeFloatingModel, tf) -> list[Frame]:
+        """One goal frame per arm (independent of ``tf``)."""
+        return [Frame(ca.DM(p.position), ca.DM(p.rotation)) for p in self.poses]
+
+
 def rot_x(angle) -> ca.MX | ca.DM:
     """Rotation about x by ``angle`` (rad); numbers or CasADi symbols."""
     c, s = ca.cos(angle), ca.sin(angle)

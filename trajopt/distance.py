@@ -83,13 +83,15 @@ def segment_box(p: ca.SX, q: ca.SX, half: np.ndarray) -> ca.SX:
 Link = tuple[int, int]  # (arm index, 1-based link number within the arm)
 
 
-def capsule_pairs(n_arms: int, links: tuple[int, ...]) -> list[tuple[Link, Link | None]]:
+def capsule_pairs(n_arms: int, links: tuple[int, ...],
+                  base: bool = True) -> list[tuple[Link, Link | None]]:
     """The checked pairs, in one fixed order: every link of each arm against every link of each
-    later arm, then every link of each arm against the base box (``None``)."""
+    later arm, then (with ``base``) every link of each arm against the base box (``None``)."""
     pairs: list[tuple[Link, Link | None]] = []
     for a in range(n_arms):
         for b in range(a + 1, n_arms):
             pairs += [((a, i), (b, j)) for i in links for j in links]
-    for a in range(n_arms):
-        pairs += [((a, i), None) for i in links]
+    if base:
+        for a in range(n_arms):
+            pairs += [((a, i), None) for i in links]
     return pairs

@@ -193,8 +193,9 @@ def replay_dynamics(robot: Robot, motion: JointMotion, tf: float, theta0: np.nda
 
 
 def capsule_geometry(robot: Robot, links: tuple[int, ...], radius: float,
-                     box_half: tuple[float, float, float]) -> pin.GeometryModel:
-    """Pinocchio/coal collision geometry: a capsule around each checked link, the base box.
+                     box_half: tuple[float, float, float] | None) -> pin.GeometryModel:
+    """Pinocchio/coal collision geometry: a capsule around each checked link, the base box
+    (none when ``box_half`` is None).
 
     Link k of an arm spans its joint and the next joint (or the end effector). The collision
     pairs are in the order of :func:`trajopt.distance.capsule_pairs`.
@@ -220,9 +221,10 @@ def capsule_geometry(robot: Robot, links: tuple[int, ...], radius: float,
             ids[(a, k)] = geom.addGeometryObject(pin.GeometryObject(
                 f"{arm.name}{k}", arm.joints[k - 1] + 2, placement,
                 coal.Capsule(radius, length)))
-    ids[None] = geom.addGeometryObject(pin.GeometryObject(
-        "base", 1, pin.SE3.Identity(), coal.Box(*(2 * np.asarray(box_half)))))
-    for first, second in capsule_pairs(len(robot.arms), links):
+    if box_half is not None:
+        ids[None] = geom.addGeometryObject(pin.GeometryObject(
+            "base", 1, pin.SE3.Identity(), coal.Box(*(2 * np.asarray(box_half)))))
+    for first, second in capsule_pairs(len(robot.arms), links, base=box_half is not None):
         geom.addCollisionPair(pin.CollisionPair(ids[first], ids[second]))
     return geom
 

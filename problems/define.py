@@ -138,10 +138,10 @@ def _joint_vector(field: str, value, robot: Robot) -> np.ndarray:
                          f"{list(robot.joint_names)}, got shape {theta.shape}")
     for j, name in enumerate(robot.joint_names):
         if not math.isfinite(theta[j]):
-            raise ValueError(f"{field}[{j}] (joint {name!r}) must be finite, got {theta[j]!r}")
+            raise ValueError(f"{field}[{j}] (joint {name!r}) must be finite, got {theta[j]}")
         if not robot.lower[j] <= theta[j] <= robot.upper[j]:
-            raise ValueError(f"{field}[{j}] = {theta[j]!r} rad is outside the limits "
-                             f"[{robot.lower[j]!r}, {robot.upper[j]!r}] of joint {name!r}")
+            raise ValueError(f"{field}[{j}] = {theta[j]} rad is outside the limits "
+                             f"[{robot.lower[j]}, {robot.upper[j]}] of joint {name!r}")
     return theta
 
 

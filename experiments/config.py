@@ -9,6 +9,11 @@ A config looks like::
     [scenarios.dual_arm_reach]        # a table per scenario: options of problems.get
     steps = 50
 
+    [scenarios.my_reach]              # or a robot and a task of one's own (problems.define;
+    robot = "panda_pair"              # URDF paths relative to the config file)
+    theta0 = [...]
+    targets = [...]
+
     [solvers.PSO]                     # a table per solver: a label, its type and options
     type = "ConstrainedPSO"
     max_evaluations = 4000
@@ -30,6 +35,7 @@ from pathlib import Path
 
 import solvers
 from problems.catalog import SCENARIOS
+from problems.define import is_definition, resolve_paths, table_statement
 from problems.options import make_options
 
 CONFIG_DIR = Path(__file__).parent / "configs"
@@ -114,13 +120,19 @@ def load(experiment: str | Path) -> Experiment:
     scenarios = _table(data, "scenarios", fail)
     for scenario, options in scenarios.items():
         where = f"scenarios.{scenario}"
-        if scenario not in SCENARIOS:
-            raise fail(where, f"unknown scenario; valid scenarios: {list(SCENARIOS)}")
         if not isinstance(options, dict):
             raise fail(where, f"must be a table of scenario options, got {options!r}")
+        if is_definition(options):
+            scenarios[scenario] = options = resolve_paths(options, path.resolve().parent)
+        elif scenario not in SCENARIOS:
+            raise fail(where, f"unknown scenario; valid scenarios: {list(SCENARIOS)}, or a "
+                              "table with a robot, theta0 and targets")
         try:
-            make_options(SCENARIOS[scenario].defaults, options)
-        except (ValueError, TypeError) as error:
+            if is_definition(options):
+                table_statement(scenario, options)
+            else:
+                make_options(SCENARIOS[scenario].defaults, options)
+        except (ValueError, TypeError, FileNotFoundError) as error:
             raise fail(where, str(error)) from None
     runs_by_solver = []
     for label, entry in _table(data, "solvers", fail).items():

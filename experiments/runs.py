@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation
 import problems
 import solvers
 from experiments.config import RunSpec
+from problems.define import from_table
 from trajopt import pinocchio_reference as ref
 from trajopt.trajectory import Trajectory
 
@@ -38,11 +39,12 @@ _solvers: dict[str, object] = {}
 
 
 def problem_of(scenario: str, options: dict, threads: int | None = None):
-    """The scenario's problem, built once per process (compiled kernels load from the cache)."""
+    """The scenario's problem (bundled, or defined by its config table), built once per process
+    (compiled kernels load from the cache)."""
     options = {"threads": threads, **options} if threads else dict(options)
     key = json.dumps([scenario, options], sort_keys=True)
     if key not in _problems:
-        _problems[key] = problems.get(scenario, **options)
+        _problems[key] = from_table(scenario, options)
     return _problems[key]
 
 

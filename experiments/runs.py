@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation
 import problems
 import solvers
 from experiments.config import RunSpec
+from problems.analysis import Analysis
 from problems.define import from_table
 from trajopt import pinocchio_reference as ref
 from trajopt.trajectory import Trajectory
@@ -84,10 +85,10 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
         record["result"] = {k: getattr(result, k) for k in (
             "f", "violation", "feasible", "success", "status", "message", "nit", "nfev",
             "wall_time")}
-        record["metrics"] = problem.metrics(result.x)
-        traj = problem.rollout(result.x)
-        record["replay"] = replay(problem, traj)
-        arrays = {"x": result.x, **measure(problem, traj)}
+        analysis = problem.analyse(result.x)
+        record["metrics"] = analysis.metrics
+        record["replay"] = replay(problem, analysis.trajectory)
+        arrays = {"x": result.x, **measure(problem, analysis)}
         if "clearances" in arrays:  # d_min is checked at check_times; this is every node
             record["metrics"]["d_min_nodes"] = float(arrays["clearances"].min())
         arrays.update({f"history_{k}": np.asarray(v) for k, v in result.history.items()})
@@ -96,7 +97,7 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
             arrays.update({f"ipopt_history_{k}": np.asarray(v) for k, v in stage.history.items()})
             record["result"]["ipopt_status"] = stage.status
             record["result"]["kept"] = result.info["kept"]
-        record["geometry"] = {"pair_names": list(getattr(problem, "pair_names", [])),
+        record["geometry"] = {"pair_names": list(problem.pair_names),
                               "d_safe": problem.options.d_safe,
                               "check_times": problem.options.check_times,
                               "phi_f_max": problem.options.phi_f_max,
@@ -148,16 +149,14 @@ def replay(problem, traj: Trajectory) -> dict[str, float]:
             "dynamic_attitude_rad": turn(dynamic["base_quat"])}
 
 
-def measure(problem, traj: Trajectory) -> dict[str, np.ndarray]:
-    """The arrays of a solution's rollout ``traj`` that the figures draw (SI units, Σ_I)."""
-    robot = problem.robot
+def measure(problem, analysis: Analysis) -> dict[str, np.ndarray]:
+    """The arrays of a solution's analysis that the figures draw (SI units, Σ_I)."""
+    robot, traj = problem.robot, analysis.trajectory
     out = {k: np.asarray(v) for k, v in traj.__dict__.items() if v is not None}
     out["tf"] = np.float64(traj.tf)
-    clear = problem.clearances(traj.theta)
-    if clear is not None:
-        out["clearances"] = clear
-    out["torques"] = ref.joint_torques(robot, traj.theta, traj.theta_dot, traj.theta_ddot,
-                                       problem.options.base)
+    if analysis.clearances is not None:
+        out["clearances"] = analysis.clearances
+    out["torques"] = analysis.torques
     out["arm_points"] = np.array([ref.arm_points(robot, th, q, r) for th, q, r in
                                   zip(traj.theta, traj.base_quat, traj.base_pos, strict=True)])
     out["goal_pos"] = np.array([[g[0] for g in problem.goal_frames(t)] for t in traj.t])

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from problems.catalog import SCENARIOS
 from problems.define import define
-from problems.problem import FunctionProblem, Problem, from_functions
-from problems.scenario import NLP, ScenarioProblem
+from problems.problem import NLP, FunctionProblem, Problem, from_functions
+from problems.scenario import ScenarioProblem
 from problems.tasks import Pose
 
 __all__ = ["NLP", "FunctionProblem", "Pose", "Problem", "ScenarioProblem", "define",

@@ -1,4 +1,4 @@
-"""The scenarios of SPEC §4, stated through :func:`problems.define.statement` like any user's."""
+"""The scenarios of SPEC §4, stated through :func:`problems.statement.statement` like any user's."""
 
 from __future__ import annotations
 
@@ -6,8 +6,7 @@ import math
 
 import numpy as np
 
-from problems.define import statement
-from problems.scenario import Scenario
+from problems.statement import Scenario, statement
 from problems.tasks import TumblingTarget
 
 ARM0 = (0.0, 45.0, 0.0, -90.0, 0.0, 45.0, 0.0)  # deg

@@ -1,77 +1,23 @@
-"""Your own robot, your own task (SPEC §10): ``define(robot, theta0, targets, objective)``.
+"""Your own robot, your own task (SPEC §10): ``define(robot, theta0, targets, objective)``, and
+the same from an experiment config's scenario table (:func:`from_table`).
 
-The statement of a planning problem — a robot, its initial joint angles, one goal pose per arm,
-an objective and the collision geometry — is checked here once, field by field, and becomes a
-:class:`~problems.scenario.Scenario`; the bundled scenarios of :mod:`problems.catalog` are made by
-the same :func:`statement`.
+Both state the task through :func:`problems.statement.statement`, which checks every field, and
+return a :class:`~problems.scenario.ScenarioProblem` like a bundled scenario's.
 """
 
 from __future__ import annotations
 
 import hashlib
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from problems.options import make_options
-from problems.scenario import BASE_HALF, CAPSULE_RADIUS, Scenario, ScenarioProblem
-from problems.tasks import Pose, PoseTargets, StaticTargets, TumblingTarget
+from problems.scenario import ScenarioProblem
+from problems.statement import CAPSULE_RADIUS, DEFAULT, Scenario, statement
+from problems.tasks import Pose
 from trajopt.robot import Robot
-
-OBJECTIVES = ("phi_int", "tf")
-DEFAULT = object()  # "not given": the default depends on the robot
-
-
-def statement(name: str, robot: str | Robot, theta0: np.ndarray,
-              targets: np.ndarray | Sequence[Pose] | TumblingTarget, objective: str = "phi_int",
-              description: str = "", *, orientation: bool = True, reactionless: bool = False,
-              end: str = "rest", capsule_radius: float = CAPSULE_RADIUS,
-              capsule_links: Sequence[int] | object = DEFAULT,
-              base_box: Sequence[float] | None | object = DEFAULT,
-              defaults: dict | None = None) -> Scenario:
-    """A validated :class:`Scenario` (see :func:`define` for the fields).
-
-    ``robot`` may be a bundled robot's name; then ``capsule_links`` defaults to links 3–7 and
-    ``base_box`` to DASR-7's 1 m cube, as in SPEC §4.
-    """
-    r = _robot(robot)
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"name must be a non-empty string, got {name!r}")
-    theta0 = _joint_vector("theta0", theta0, r)
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {list(OBJECTIVES)}, got {objective!r}")
-    for field, flag in (("orientation", orientation), ("reactionless", reactionless)):
-        if not isinstance(flag, bool):
-            raise ValueError(f"{field} must be True or False, got {flag!r}")
-    if end not in ("rest", "velocity"):
-        raise ValueError(f"end must be 'rest' or 'velocity', got {end!r}")
-    if not (isinstance(capsule_radius, int | float) and not isinstance(capsule_radius, bool)
-            and math.isfinite(capsule_radius) and capsule_radius > 0):
-        raise ValueError(f"capsule_radius must be a positive finite number (m), got "
-                         f"{capsule_radius!r}")
-    shortest = min(len(arm.joints) for arm in r.arms)
-    if capsule_links is DEFAULT:
-        capsule_links = tuple(range(3, shortest + 1))
-    links = tuple(capsule_links)
-    if any(isinstance(k, bool) or not isinstance(k, int | np.integer) or not 1 <= k <= shortest
-           for k in links) or len(set(links)) != len(links):
-        raise ValueError(f"capsule_links must be distinct link numbers in 1..{shortest}, got "
-                         f"{capsule_links!r}")
-    if base_box is DEFAULT:
-        base_box = BASE_HALF if isinstance(robot, str) else None
-    if base_box is not None:
-        box = np.array(base_box, dtype=float) if _numeric(base_box) else np.zeros(0)
-        if box.shape != (3,) or not np.all(np.isfinite(box)) or np.any(box <= 0):
-            raise ValueError(f"base_box must be None or 3 positive half extents (m), got "
-                             f"{base_box!r}")
-        base_box = tuple(float(v) for v in box)
-    description = description or f"{r.name}: {len(r.arms)} arm(s) to their goals; min {objective}"
-    return Scenario(name, robot, theta0, _task(targets, r), objective, description,
-                    orientation=orientation, capsule_links=tuple(int(k) for k in links),
-                    capsule_radius=float(capsule_radius), base_box=base_box,
-                    reactionless=reactionless, end=end, defaults=dict(defaults or {}))
 
 
 def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose],
@@ -112,54 +58,6 @@ def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose
                    reactionless=reactionless, capsule_radius=capsule_radius,
                    capsule_links=capsule_links, base_box=base_box)
     return ScenarioProblem(sc, **options)
-
-
-def _robot(robot: str | Robot) -> Robot:
-    if isinstance(robot, Robot):
-        return robot
-    from problems.robots import load
-
-    return load(robot)
-
-
-def _numeric(value) -> bool:
-    try:
-        np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
-
-
-def _joint_vector(field: str, value, robot: Robot) -> np.ndarray:
-    """A joint vector within the robot's limits, or ValueError naming the joint."""
-    if not _numeric(value):
-        raise ValueError(f"{field} must be {robot.n_joints} joint angles (rad), got {value!r}")
-    theta = np.array(value, dtype=float)
-    if theta.shape != (robot.n_joints,):
-        raise ValueError(f"{field} must be {robot.n_joints} joint angles (rad) in the order "
-                         f"{list(robot.joint_names)}, got shape {theta.shape}")
-    for j, name in enumerate(robot.joint_names):
-        if not math.isfinite(theta[j]):
-            raise ValueError(f"{field}[{j}] (joint {name!r}) must be finite, got {theta[j]}")
-        if not robot.lower[j] <= theta[j] <= robot.upper[j]:
-            raise ValueError(f"{field}[{j}] = {theta[j]} rad is outside the limits "
-                             f"[{robot.lower[j]}, {robot.upper[j]}] of joint {name!r}")
-    return theta
-
-
-def _task(targets, robot: Robot) -> StaticTargets | PoseTargets | TumblingTarget:
-    """The task of ``targets``: θ*, one Pose per arm, or a task object."""
-    if isinstance(targets, StaticTargets | PoseTargets | TumblingTarget):
-        return targets
-    if isinstance(targets, Pose):
-        targets = [targets]
-    if isinstance(targets, list | tuple) and targets and all(isinstance(t, Pose)
-                                                             for t in targets):
-        if len(targets) != len(robot.arms):
-            raise ValueError(f"targets must hold one Pose per arm ({len(robot.arms)}: "
-                             f"{[a.name for a in robot.arms]}), got {len(targets)}")
-        return PoseTargets(tuple(t.checked(f"targets[{i}]") for i, t in enumerate(targets)))
-    return StaticTargets(_joint_vector("targets", targets, robot))
 
 
 # -- from a config table ---------------------------------------------------------------------

@@ -2,14 +2,43 @@
 
 A problem is a box [lower, upper] of ``n_var`` variables, a batched objective F and ``n_con``
 inequality constraints G, feasible where G ≤ 0. Solvers never look further than this, so a
-trajectory scenario and a textbook benchmark are interchangeable.
+trajectory scenario and a textbook benchmark are interchangeable. A problem may also have an NLP
+view with exact derivatives (:meth:`Problem.nlp`, for IPOPT), a default guess and an execution
+time; the base class says what a problem without them gives.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
+
+
+@dataclass(frozen=True)
+class NLP:
+    """The NLP view of a problem: minimise f(z) s.t. g(z) ≤ 0, lbz ≤ z ≤ ubz (CasADi MX).
+
+    ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` (the NLP
+    treats t_f as a variable with smooth limit conditions, SPEC §3).
+    """
+
+    z: ca.MX
+    f: ca.MX
+    g: ca.MX
+    lbz: np.ndarray
+    ubz: np.ndarray
+    n_var: int  # size of the problem's x
+
+    def to_z(self, x: np.ndarray, tf: float | None) -> np.ndarray:
+        """NLP variables for a problem point x executed in tf seconds."""
+        x = np.asarray(x, dtype=float)
+        return np.append(x, tf) if self.z.numel() > self.n_var else x.copy()
+
+    def from_z(self, z: np.ndarray) -> np.ndarray:
+        """The problem point of NLP variables z."""
+        return np.asarray(z, dtype=float).ravel()[: self.n_var].copy()
 
 
 class Problem:
@@ -41,6 +70,18 @@ class Problem:
 
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
+
+    def nlp(self) -> NLP:
+        """The problem as an NLP with exact derivatives; ValueError for a problem without one."""
+        raise ValueError(f"{self!r} has no NLP view with exact derivatives (nlp())")
+
+    def default_guess(self) -> np.ndarray:
+        """A starting point: the centre of the box (problems with a better one override it)."""
+        return (self.lower + self.upper) / 2
+
+    def execution_time(self, x: np.ndarray) -> float | None:
+        """t_f of x (s) for a trajectory problem; None for others."""
+        return None
 
     def check_batch(self, X: np.ndarray, field: str = "X",
                     allow_empty: bool = False) -> np.ndarray:

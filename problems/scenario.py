@@ -1,243 +1,61 @@
-"""Scenario problems (SPEC §4): one robot, initial state, task, objective and constraints.
+"""Scenario problems (SPEC §4, §8): a statement, transcribed, as a :class:`Problem`.
 
-Every term is one CasADi expression of the decision vector x and the execution time t_f, built
-once; from it come the batched, compiled ``evaluate`` the particle swarm calls, the ``metrics`` of
-the tables and the NLP view that IPOPT differentiates exactly.
-
-Constraint rows (G ≤ 0, dimensionless), in order:
-
-* constrained formulation only — per arm ``‖Δp‖²/tol_p² − 1``, ``‖R − R*‖²_F/(8 sin²(tol_o/2)) − 1``
-  (the angle form of ``e_o ≤ tol_o``), for a moving goal ``‖Δv‖²/tol_v² − 1``, and for a
-  reactionless task ``Φ_f/Φ_f,max − 1``;
-* capsule clearances: ``(d_safe − d)/0.05 m`` per checked pair and check time;
-* the Bézier convex-hull limit conditions (:meth:`BezierJoints.hull_conditions`).
+:class:`ScenarioProblem` joins the three parts of a trajectory problem: the statement
+(:class:`~problems.statement.Scenario`: robot, initial state, task, objective, geometry), its
+transcription (:class:`~problems.transcription.BezierShooting`: Bézier single shooting → CasADi
+expressions) and the views the solvers use — the batched, compiled ``evaluate`` the swarm calls
+and the NLP with exact derivatives that IPOPT solves, both from the same expressions. For a
+solution x, :meth:`ScenarioProblem.analyse` gives the motion, clearances, torques and metrics at
+once (:mod:`problems.analysis`); the default guess comes from a fixed-base inverse kinematics.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from numpy.polynomial.legendre import leggauss
 from scipy.optimize import least_squares
 
-from problems.options import DEG, Options, make_options
-from problems.problem import Problem
+from problems.analysis import Analysis, succeeded, task_metrics
+from problems.options import Options, make_options
+from problems.problem import NLP, Problem
 from problems.robots import load
-from problems.tasks import PoseTargets, StaticTargets, TumblingTarget
-from trajopt import pinocchio_reference as ref
+from problems.statement import Scenario
+from problems.transcription import BezierShooting
 from trajopt.batch import BatchedFunction
-from trajopt.bezier import BezierJoints, bernstein, derivative_basis
 from trajopt.codegen import compile_function
-from trajopt.distance import capsule_pairs, segment_box, segment_segment
-from trajopt.kinematics import FreeFloatingModel
-from trajopt.robot import Robot
-from trajopt.rollout import Rollout
-from trajopt.spatial import quat_to_rotation
+from trajopt.dynamics import joint_torques
 from trajopt.trajectory import Trajectory
-
-CAPSULE_RADIUS = 0.07  # m, every link capsule
-BASE_HALF = (0.5, 0.5, 0.5)  # m, half extents of the base box (Σ_b, centred at its origin)
-CLEARANCE_SCALE = 0.05  # m, divisor of the clearance rows
-SUCCESS = {"position": 5e-3, "orientation": 0.5 * DEG, "velocity": 1e-3, "violation": 1e-6}
-OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 100.0}
-ATTITUDE_EPS = 1e-30  # keeps δφ = 2 atan2(‖q_v‖, q_w) differentiable at q_v = 0
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """The definition of a scenario; :func:`problems.get` turns it into a problem.
-
-    Attributes:
-        name: registry name.
-        robot: a :class:`~trajopt.robot.Robot`, or the name of a bundled one.
-        theta0: initial joint angles, rad.
-        task: the goal frames per arm.
-        objective: ``"phi_int"`` (Φ_int = ∫₀¹ δφ² dτ, rad²) or ``"tf"`` (execution time, s).
-        description: one line for listings.
-        orientation: whether the task includes the end-effector orientation.
-        capsule_links: links (1-based, per arm) whose capsules are checked; () for none. Link k
-            of an arm runs from its joint k to joint k+1 (the end effector for the last).
-        capsule_radius: radius of every link capsule, m.
-        base_box: half extents of the base box in Σ_b (centred at its origin), m; None skips the
-            arm–base checks.
-        reactionless: constrain Φ_f ≤ ``phi_f_max``.
-        end: Bézier end condition (``"rest"`` or ``"velocity"`` for capture).
-        defaults: option defaults of this scenario (overridden by the user's options).
-    """
-
-    name: str
-    robot: str | Robot
-    theta0: np.ndarray
-    task: StaticTargets | PoseTargets | TumblingTarget
-    objective: str
-    description: str
-    orientation: bool = True
-    capsule_links: tuple[int, ...] = (3, 4, 5, 6, 7)
-    capsule_radius: float = CAPSULE_RADIUS
-    base_box: tuple[float, float, float] | None = BASE_HALF
-    reactionless: bool = False
-    end: str = "rest"
-    defaults: dict = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class NLP:
-    """The NLP view of a problem: minimise f(z) s.t. g(z) ≤ 0, lbz ≤ z ≤ ubz (CasADi MX).
-
-    ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` (the NLP
-    treats t_f as a variable with smooth limit conditions, SPEC §3).
-    """
-
-    z: ca.MX
-    f: ca.MX
-    g: ca.MX
-    lbz: np.ndarray
-    ubz: np.ndarray
-    n_var: int  # size of the problem's x
-
-    def to_z(self, x: np.ndarray, tf: float) -> np.ndarray:
-        """NLP variables for a problem point x executed in tf seconds."""
-        x = np.asarray(x, dtype=float)
-        return np.append(x, tf) if self.z.numel() > self.n_var else x.copy()
-
-    def from_z(self, z: np.ndarray) -> np.ndarray:
-        """The problem point of NLP variables z."""
-        return np.asarray(z, dtype=float).ravel()[: self.n_var].copy()
 
 
 class ScenarioProblem(Problem):
-    """A scenario as a :class:`~problems.problem.Problem` with rollout, metrics and NLP view.
+    """A scenario as a :class:`~problems.problem.Problem` with rollout, analysis and NLP view.
 
     Args:
-        scenario: the definition.
+        scenario: the statement.
         **options: see :class:`problems.options.Options`.
+
+    Attributes:
+        scenario, options, robot: the statement, the checked options, the robot.
+        transcription: the :class:`~problems.transcription.BezierShooting` of the statement;
+            its ``model``, ``bezier``, ``rollout_model``, ``clearance``, ``pair_names``,
+            ``function`` and ``evaluator`` are also attributes of the problem.
     """
 
     def __init__(self, scenario: Scenario, **options) -> None:
         self.scenario = scenario
         self.options: Options = make_options(scenario.defaults, options)
-        opts = self.options
-        self.name = scenario.name if opts.base == "floating" else f"{scenario.name}[fixed]"
+        self.name = scenario.name if self.options.base == "floating" \
+            else f"{scenario.name}[fixed]"
         self.robot = load(scenario.robot) if isinstance(scenario.robot, str) else scenario.robot
-        self.model = FreeFloatingModel(self.robot, opts.base)
-        r = self.robot
-        self.bezier = BezierJoints(scenario.theta0, r.lower, r.upper, r.vel_limit, r.acc_limit,
-                                   degree=opts.degree, end=scenario.end, tf_mode=opts.tf_mode,
-                                   tf=opts.tf, t_min=opts.t_min, tf_bounds=opts.tf_bounds)
-        self.rollout_model = Rollout(self.model, opts.degree, opts.steps, opts.threads)
+        tr = self.transcription = BezierShooting(scenario, self.robot, self.options)
+        self.model, self.bezier, self.rollout_model = tr.model, tr.bezier, tr.rollout_model
+        self.clearance, self.pair_names = tr.clearance, tr.pair_names
+        self.function, self.evaluator = tr.function, tr.evaluator
+        self.term_names, self.n_task_rows, self.n_con = tr.term_names, tr.n_task_rows, tr.n_con
         self.lower, self.upper = self.bezier.lower_bounds, self.bezier.upper_bounds
-        self.clearance = self._clearance_kernel()
-        x, tf = ca.MX.sym("x", self.n_var), ca.MX.sym("tf")
-        f, g, terms = self._expressions(x, tf)
-        self.function = ca.Function(f"scenario_{scenario.name}", [x, tf], [f, g, terms],
-                                    ["x", "tf"], ["F", "G", "terms"])
-        f, g, terms = self.function(x, self.bezier.execution_time(x))
-        hull = self.bezier.hull_conditions(x)
-        self.evaluator = ca.Function(f"evaluate_{scenario.name}", [x],
-                                     [f, ca.vertcat(g, hull), terms], ["x"], ["F", "G", "terms"])
-        self.n_con = int(g.numel() + hull.numel())
         self._batched: BatchedFunction | None = None
-
-    # -- expressions ----------------------------------------------------------------------------
-
-    def _clearance_kernel(self) -> ca.Function | None:
-        """θ → capsule clearances (m) of the pairs of :func:`~trajopt.distance.capsule_pairs`.
-
-        Link k of an arm is the segment from its joint to the next joint (or the end effector).
-        """
-        links = self.scenario.capsule_links
-        if not links:
-            return None
-        theta = ca.SX.sym("theta", self.model.n)
-        e = self.model.expressions(theta, ca.SX.sym("rate", self.model.n))
-        ends = [[e["pos"][j] for j in arm.joints] + [e["ee_pos"][a]]
-                for a, arm in enumerate(self.robot.arms)]
-
-        def segment(link: tuple[int, int]) -> tuple[ca.SX, ca.SX]:
-            return ends[link[0]][link[1] - 1], ends[link[0]][link[1]]
-
-        dist, self.pair_names = [], []
-        arm_names = [arm.name for arm in self.robot.arms]
-        radius, box = self.scenario.capsule_radius, self.scenario.base_box
-        for first, second in capsule_pairs(len(ends), links, base=box is not None):
-            label = f"{arm_names[first[0]]}{first[1]}-"
-            if second is None:
-                dist.append(segment_box(*segment(first), np.array(box)) - radius)
-                self.pair_names.append(label + "base")
-            else:
-                dist.append(segment_segment(*segment(first), *segment(second)) - 2 * radius)
-                self.pair_names.append(label + f"{arm_names[second[0]]}{second[1]}")
-        return ca.Function("clearance", [theta], [ca.vertcat(*dist)])
-
-    def _expressions(self, x: ca.MX, tf: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
-        opts, sc, bz = self.options, self.scenario, self.bezier
-        p = bz.control_points(x)
-        att = self.rollout_model.attitude(p)
-        theta_f, quat_f = att["theta"][:, -1], att["quat"][:, -1]
-        _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
-        terms: dict[str, ca.MX] = {}
-        rows: list[ca.MX] = []  # constrained-formulation task rows
-        residuals: list[ca.MX] = []  # penalty-formulation squared normalised errors
-        goals = sc.task.frames(self.model, tf)
-        if sc.task.moving:
-            j_g = self.model.generalized_jacobian(theta_f)
-            rate_f = att["dtheta"][:, -1] / tf
-            rot_b = quat_to_rotation(quat_f)
-        sin_half = math.sin(opts.orientation_tol / 2)
-        for a, (arm, goal) in enumerate(zip(self.robot.arms, goals, strict=True)):
-            dp = ee_pos[3 * a:3 * a + 3] - goal.pos
-            terms[f"e_p_{arm.name}"] = ca.norm_2(dp)
-            pos_sq = ca.sumsqr(dp) / opts.position_tol**2
-            rows.append(pos_sq - 1)
-            residuals.append(pos_sq)
-            if sc.orientation:
-                rot = ca.reshape(ee_rot[9 * a:9 * a + 9], 3, 3).T
-                frob = ca.sumsqr(rot - goal.rot)
-                terms[f"e_o_{arm.name}"] = 2 * ca.asin(ca.fmin(1, ca.sqrt(frob / 8)))
-                rot_sq = frob / (8 * sin_half**2)
-                rows.append(rot_sq - 1)
-                residuals.append(rot_sq)
-            if sc.task.moving:
-                v_e = rot_b @ (j_g[6 * a:6 * a + 3, :] @ rate_f)
-                dv = v_e - goal.vel
-                terms[f"e_v_{arm.name}"] = ca.norm_2(dv)
-                vel_sq = ca.sumsqr(dv) / opts.velocity_tol**2
-                rows.append(vel_sq - 1)
-                residuals.append(vel_sq)
-        quat = att["quat"]
-        delta = 2 * ca.atan2(ca.sqrt(ca.sum1(quat[1:, :] ** 2) + ATTITUDE_EPS), quat[0, :])
-        terms["phi_int"] = ca.mtimes(delta**2, ca.DM(node_weights(opts.steps)))
-        terms["phi_f"] = delta[-1]
-        terms["phi_max"] = ca.mmax(delta)
-        if sc.reactionless:
-            excess = terms["phi_f"] / opts.phi_f_max - 1
-            rows.append(excess)
-            residuals.append(ca.fmax(excess, 0) ** 2)
-        collision: list[ca.MX] = []
-        if self.clearance is not None:
-            tau = np.linspace(0.0, 1.0, opts.check_times)[1:]  # θ(0) = θ₀ is not a variable
-            start = self.clearance(sc.theta0)
-            clear = ca.horzcat(start, self.clearance.map(len(tau))(
-                ca.mtimes(p, ca.DM(bernstein(opts.degree, tau)))))
-            terms["d_min"] = ca.mmin(clear)
-            collision.append(ca.vec((opts.d_safe - clear) / CLEARANCE_SCALE))
-        nodes, weights = leggauss(opts.degree)
-        acc = ca.mtimes(p, ca.DM(derivative_basis(opts.degree, (nodes + 1) / 2, 2)))
-        terms["effort"] = ca.mtimes(ca.sum1(acc**2), ca.DM(weights / 2)) / tf**3
-        terms["tf"] = tf
-        objective = terms[sc.objective]
-        if opts.formulation == "constrained":
-            f, g = objective, ca.vertcat(*rows, *collision)
-        else:
-            scale = opts.objective_scale or OBJECTIVE_SCALES[sc.objective]
-            f = objective / scale + opts.penalty_weight * sum(residuals)
-            g = ca.vertcat(*collision)
-        self.term_names = list(terms)
-        self.n_task_rows = len(rows) if opts.formulation == "constrained" else 0
-        return f, g, ca.vertcat(*terms.values())
 
     # -- evaluation -----------------------------------------------------------------------------
 
@@ -258,19 +76,27 @@ class ScenarioProblem(Problem):
         F, G, _ = self._evaluate_all(X)
         return F, G
 
+    def nlp(self) -> NLP:
+        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``)."""
+        return self.transcription.nlp()
+
     def execution_time(self, x: np.ndarray) -> float:
         """t_f of x, s."""
         return float(self.bezier.execution_time(self.check_batch(x, "x"))[0])
 
+    # -- a solution: motion, analysis -----------------------------------------------------------
+
     def rollout(self, x: np.ndarray) -> Trajectory:
         """The planned motion of x on the N+1 rollout nodes, with ``d_min`` per node."""
-        x = self.check_batch(x, "x")[0]
+        return self._motion(self.check_batch(x, "x")[0])[0]
+
+    def _motion(self, x: np.ndarray) -> tuple[Trajectory, np.ndarray | None]:
         p = self.bezier.control_points(x)
         traj = self.rollout_model.trajectory(p, self.execution_time(x))
         clear = self.clearances(traj.theta)
         if clear is None:
-            return traj
-        return Trajectory(**{**traj.__dict__, "d_min": clear.min(axis=0)})
+            return traj, None
+        return Trajectory(**{**traj.__dict__, "d_min": clear.min(axis=0)}), clear
 
     def clearances(self, theta: np.ndarray) -> np.ndarray | None:
         """Clearance (m) of every checked capsule pair (rows, in the order of ``pair_names``)
@@ -289,52 +115,26 @@ class ScenarioProblem(Problem):
         collision checks), ``tf`` (s), ``effort`` (rad²/s³), ``torque_max`` (N·m, by Pinocchio's
         inverse dynamics along the rollout; skipped with ``torques=False``) and ``success``.
         """
+        return self.analyse(x, motion=torques).metrics
+
+    def analyse(self, x: np.ndarray, motion: bool = True) -> Analysis:
+        """The metrics of x and, with ``motion``, its trajectory, clearances at every node and
+        joint torques (one rollout, one inverse-dynamics pass)."""
         x = self.check_batch(x, "x")
         F, G, T = self._evaluate_all(x)
-        out = {name: float(v) for name, v in zip(self.term_names, T[0], strict=True)}
-        out["objective"] = out[self.scenario.objective]
-        out["F"] = float(F[0])
-        out["violation"] = float(max(0.0, G[0].max(initial=0.0)))
-        out["feasible"] = out["violation"] <= SUCCESS["violation"]
-        for key in ("e_p", "e_o", "e_v"):
-            values = [out[f"{key}_{a.name}"] for a in self.robot.arms if f"{key}_{a.name}" in out]
-            if values:
-                out[key] = max(values)
-        out.setdefault("d_min", float("nan"))
-        if torques:
-            traj = self.rollout(x[0])
-            tau = ref.joint_torques(self.robot, traj.theta, traj.theta_dot, traj.theta_ddot,
-                                    self.options.base)
+        out = task_metrics(self.term_names, [a.name for a in self.robot.arms],
+                           self.scenario.objective, F[0], G[0], T[0])
+        traj = clear = tau = None
+        if motion:
+            traj, clear = self._motion(x[0])
+            tau = joint_torques(self.robot, traj.theta, traj.theta_dot, traj.theta_ddot,
+                                self.options.base)
             out["torque_max"] = float(np.abs(tau).max())
-        out["success"] = self._success(out, G[0])
-        return out
+        out["success"] = succeeded(out, G[0][self.n_task_rows:],
+                                   self.options.phi_f_max if self.scenario.reactionless else None)
+        return Analysis(out, traj, clear, tau)
 
-    def _success(self, m: dict, g: np.ndarray) -> bool:
-        ok = m["e_p"] <= SUCCESS["position"]
-        ok &= m.get("e_o", 0.0) <= SUCCESS["orientation"]
-        ok &= m.get("e_v", 0.0) <= SUCCESS["velocity"]
-        physical = g[self.n_task_rows:]  # clearances and limit conditions
-        ok &= physical.max(initial=0.0) <= SUCCESS["violation"]
-        if self.scenario.reactionless:
-            ok &= m["phi_f"] / self.options.phi_f_max - 1 <= SUCCESS["violation"]
-        return bool(ok)
-
-    # -- NLP view, guesses ----------------------------------------------------------------------
-
-    def nlp(self) -> NLP:
-        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``)."""
-        bz = self.bezier
-        rule = bz.tf_mode == "rule"
-        z = ca.MX.sym("z", self.n_var + rule)
-        x = z[: self.n_var]
-        tf = z[self.n_var] if rule else bz.execution_time(x)
-        f, g, _ = self.function(x, tf)
-        g = ca.vertcat(g, bz.hull_conditions(x, tf=tf))
-        lbz, ubz = self.lower, self.upper
-        if rule:
-            lbz = np.append(lbz, self.options.t_min)
-            ubz = np.append(ubz, self.options.tf_bounds[1])
-        return NLP(z, f, g, lbz, ubz, self.n_var)
+    # -- guesses --------------------------------------------------------------------------------
 
     def goal_frames(self, tf: float) -> list:
         """Numeric goal frames at time tf (s): (position, rotation, velocity or None) per arm."""
@@ -398,16 +198,3 @@ class ScenarioProblem(Problem):
         points on the straight line."""
         tf = self.guess_time()
         return self.straight_guess(self.fixed_base_ik(tf)[0], tf)
-
-
-def node_weights(steps: int) -> np.ndarray:
-    """Quadrature weights on the N+1 equally spaced nodes of [0, 1]: Simpson for even N,
-    trapezoid otherwise."""
-    h = 1.0 / steps
-    if steps % 2 == 0:
-        w = np.ones(steps + 1)
-        w[1:-1:2], w[2:-1:2] = 4.0, 2.0
-        return w * h / 3.0
-    w = np.full(steps + 1, h)
-    w[[0, -1]] = h / 2
-    return w

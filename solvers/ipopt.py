@@ -1,9 +1,10 @@
 """IPOPT through CasADi on a problem's NLP view, with exact derivatives (SPEC §6).
 
-Needs a problem with ``nlp()`` (every scenario has one): the same CasADi expressions that the
-swarm evaluates, differentiated exactly. Modes: from the problem's default guess, from a given
-x0 (warm start), or multistart from M random points. IPOPT's return status, iteration count and
-time are reported as they are; a failed solve is never dressed up as a success.
+Needs a problem with an NLP view (``Problem.nlp()``; every scenario has one): the same CasADi
+expressions that the swarm evaluates, differentiated exactly. Modes: from the problem's default
+guess, from a given x0 (warm start), or multistart from M random points. IPOPT's return status,
+iteration count and time are reported as they are; a failed solve is never dressed up as a
+success.
 """
 
 from __future__ import annotations
@@ -73,9 +74,6 @@ class Ipopt:
         """The nlpsol of a problem, built once per problem object."""
         key = id(problem)
         if key not in self._solvers:
-            if not hasattr(problem, "nlp"):
-                raise ValueError(f"Ipopt needs a problem with an NLP view (nlp()); "
-                                 f"{problem!r} has none")
             nlp = problem.nlp()
             o = self.options
             ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
@@ -104,8 +102,7 @@ class Ipopt:
         start = time.perf_counter()
         nlp, solver = self._solver(problem)
         if x0 is None:
-            x0 = problem.default_guess() if hasattr(problem, "default_guess") else \
-                (problem.lower + problem.upper) / 2
+            x0 = problem.default_guess()
         starts = [problem.check_batch(x0, "x0")[0]]
         rng = np.random.default_rng(seed)
         starts += list(rng.uniform(problem.lower, problem.upper,
@@ -128,7 +125,7 @@ class Ipopt:
                   "best_start": i})
 
     def _run(self, problem: Problem, nlp, solver, x0: np.ndarray) -> dict:
-        tf = problem.execution_time(x0) if hasattr(problem, "execution_time") else None
+        tf = problem.execution_time(x0)
         z0 = np.clip(nlp.to_z(x0, tf), nlp.lbz, nlp.ubz)
         t = time.perf_counter()
         sol = solver(x0=z0, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)

@@ -8,6 +8,7 @@ from conftest import bezier, large_motion, robot, rollout, theta0
 from test_rollout import rotation_angle
 
 from trajopt import pinocchio_reference as ref
+from trajopt.dynamics import joint_torques
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -32,7 +33,7 @@ def test_fixed_base_planar_torques_match_the_closed_form(rng):
     lc, inertia = length / 2, m * length**2 / 12
     theta = rng.uniform(-2, 2, size=(20, 2))
     vel, acc = rng.normal(size=(20, 2)), rng.normal(size=(20, 2))
-    tau = ref.joint_torques(r, theta, vel, acc, base="fixed")
+    tau = joint_torques(r, theta, vel, acc, base="fixed")
     for (_, t2), (v1, v2), a, t in zip(theta, vel, acc, tau, strict=True):
         c2, s2 = np.cos(t2), np.sin(t2)
         m11 = 2 * inertia + m * lc**2 + m * (length**2 + lc**2 + 2 * length * lc * c2)
@@ -48,6 +49,6 @@ def test_free_floating_torques_differ_from_fixed_base(rng):
     r = robot("dasr7")
     theta = rng.uniform(r.lower, r.upper, size=(3, 14)) * 0.5
     vel, acc = rng.normal(size=(3, 14)) * 0.05, rng.normal(size=(3, 14)) * 0.01
-    free = ref.joint_torques(r, theta, vel, acc)
-    fixed = ref.joint_torques(r, theta, vel, acc, base="fixed")
+    free = joint_torques(r, theta, vel, acc)
+    fixed = joint_torques(r, theta, vel, acc, base="fixed")
     assert np.abs(free - fixed).max() > 1e-3 * np.abs(fixed).max()

@@ -12,7 +12,8 @@ from test_rollout import rotation_angle
 
 import problems
 import trajopt.codegen as codegen
-from problems.scenario import CAPSULE_RADIUS, SUCCESS
+from problems.analysis import SUCCESS
+from problems.statement import CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
 
 NAMES = ["dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach",

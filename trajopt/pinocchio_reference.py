@@ -1,7 +1,8 @@
 """Independent numerical routes through Pinocchio: the reference the CasADi model is tested against.
 
 Nothing here uses the CasADi model. Base twists come from Pinocchio's centroidal momentum matrix,
-torques from its RNEA/CRBA with a free-flyer root, motion from its ABA integrated by scipy. Frames
+torques from its RNEA/CRBA with a free-flyer root (:mod:`trajopt.dynamics`, also what the planner
+reports), motion from its ABA integrated by scipy. Frames
 as in the rest of trajopt: quaternions scalar first (w, x, y, z), twists ``[v_b, ω_b]`` in Σ_b.
 """
 
@@ -14,6 +15,7 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from trajopt.bezier import derivative_basis
+from trajopt.dynamics import joint_torques, zero_momentum_twist
 from trajopt.robot import Robot
 
 JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -29,35 +31,6 @@ def quat_to_rotation(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a scalar-first unit quaternion, through Pinocchio."""
     w, x, y, z = q / np.linalg.norm(q)
     return pin.Quaternion(w, x, y, z).toRotationMatrix()
-
-
-def zero_momentum_twist(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
-    """Base twist [v_b, ω_b] (Σ_b) that makes the centroidal momentum zero, by Pinocchio's A_g."""
-    model, data = robot.model, robot.data
-    a_g = pin.computeCentroidalMap(model, data, robot.configuration(theta))
-    return -np.linalg.solve(a_g[:, :6], a_g[:, 6:] @ theta_dot)
-
-
-def joint_torques(robot: Robot, theta: np.ndarray, theta_dot: np.ndarray,
-                  theta_ddot: np.ndarray, base: str = "floating") -> np.ndarray:
-    """Joint torques (N·m) along samples (K, n) of a motion, by inverse dynamics (seed Eq. 2).
-
-    Free floating: f_b = 0, so the base acceleration solves the first six rows of M a + b = 0;
-    the twist is the zero-momentum one. Fixed base: the base is held still. Zero gravity.
-    """
-    model, data = robot.model, robot.data
-    out = np.empty_like(np.asarray(theta_ddot, dtype=float))
-    for k, (th, thd, thdd) in enumerate(zip(theta, theta_dot, theta_ddot, strict=True)):
-        q = robot.configuration(th)
-        twist = np.zeros(6) if base == "fixed" else zero_momentum_twist(robot, th, thd)
-        v = np.concatenate([twist, thd])
-        bias = pin.rnea(model, data, q, v, np.zeros(model.nv))
-        mass = pin.crba(model, data, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        a_base = np.zeros(6) if base == "fixed" else \
-            -np.linalg.solve(mass[:6, :6], mass[:6, 6:] @ thdd + bias[:6])
-        out[k] = mass[6:, :6] @ a_base + mass[6:, 6:] @ thdd + bias[6:]
-    return out
 
 
 def system_com(robot: Robot, theta: np.ndarray) -> np.ndarray:

@@ -1,0 +1,200 @@
+"""Bézier single shooting (SPEC §3, §6): a statement → CasADi expressions of x and t_f.
+
+The joint path is a Bézier curve per joint (:class:`~trajopt.bezier.BezierJoints`: degree, end
+conditions, t_f mode); the base attitude is rolled out in normalised time
+(:class:`~trajopt.rollout.Rollout`, N steps); clearances are checked at ``check_times`` evenly
+spaced times; Φ_int is a quadrature over the rollout nodes. Every term is one CasADi expression,
+built once: the batched ``evaluate`` and the NLP view both come from
+:attr:`BezierShooting.function`.
+
+Constraint rows (G ≤ 0, dimensionless), in order:
+
+* constrained formulation only — per arm ``‖Δp‖²/tol_p² − 1``, ``‖R − R*‖²_F/(8 sin²(tol_o/2)) − 1``
+  (the angle form of ``e_o ≤ tol_o``), for a moving goal ``‖Δv‖²/tol_v² − 1``, and for a
+  reactionless task ``Φ_f/Φ_f,max − 1``;
+* capsule clearances: ``(d_safe − d)/0.05 m`` per checked pair and check time;
+* the Bézier convex-hull limit conditions (:meth:`BezierJoints.hull_conditions`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+from numpy.polynomial.legendre import leggauss
+
+from problems.options import DEG, Options
+from problems.problem import NLP
+from problems.statement import Scenario
+from trajopt.bezier import BezierJoints, bernstein, derivative_basis
+from trajopt.distance import capsule_pairs, segment_box, segment_segment
+from trajopt.kinematics import FreeFloatingModel
+from trajopt.robot import Robot
+from trajopt.rollout import Rollout
+from trajopt.spatial import quat_to_rotation
+
+CLEARANCE_SCALE = 0.05  # m, divisor of the clearance rows
+OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 100.0}
+ATTITUDE_EPS = 1e-30  # keeps δφ = 2 atan2(‖q_v‖, q_w) differentiable at q_v = 0
+
+
+class BezierShooting:
+    """The transcription of one statement with one set of options.
+
+    Attributes:
+        model, bezier, rollout_model: the kinematic model, the curve and the attitude rollout.
+        clearance: θ → clearances (m) of the checked pairs (:attr:`pair_names`); None without.
+        function: (x, t_f) → F, G (task and clearance rows), terms.
+        evaluator: x → F, G (with the hull rows), terms, t_f by the time mode: what
+            ``evaluate`` computes.
+        n_con, term_names, n_task_rows: sizes and names of those outputs.
+    """
+
+    def __init__(self, scenario: Scenario, robot: Robot, options: Options) -> None:
+        self.scenario, self.robot, self.options = scenario, robot, options
+        opts = options
+        self.model = FreeFloatingModel(robot, opts.base)
+        self.bezier = BezierJoints(scenario.theta0, robot.lower, robot.upper, robot.vel_limit,
+                                   robot.acc_limit, degree=opts.degree, end=scenario.end,
+                                   tf_mode=opts.tf_mode, tf=opts.tf, t_min=opts.t_min,
+                                   tf_bounds=opts.tf_bounds)
+        self.rollout_model = Rollout(self.model, opts.degree, opts.steps, opts.threads)
+        self.clearance = self._clearance_kernel()
+        x, tf = ca.MX.sym("x", self.bezier.n_var), ca.MX.sym("tf")
+        f, g, terms = self.expressions(x, tf)
+        self.function = ca.Function(f"scenario_{scenario.name}", [x, tf], [f, g, terms],
+                                    ["x", "tf"], ["F", "G", "terms"])
+        f, g, terms = self.function(x, self.bezier.execution_time(x))
+        hull = self.bezier.hull_conditions(x)
+        self.evaluator = ca.Function(f"evaluate_{scenario.name}", [x],
+                                     [f, ca.vertcat(g, hull), terms], ["x"], ["F", "G", "terms"])
+        self.n_con = int(g.numel() + hull.numel())
+
+    def _clearance_kernel(self) -> ca.Function | None:
+        """θ → capsule clearances (m) of the pairs of :func:`~trajopt.distance.capsule_pairs`.
+
+        Link k of an arm is the segment from its joint to the next joint (or the end effector).
+        """
+        links = self.scenario.capsule_links
+        self.pair_names: list[str] = []
+        if not links:
+            return None
+        theta = ca.SX.sym("theta", self.model.n)
+        e = self.model.expressions(theta, ca.SX.sym("rate", self.model.n))
+        ends = [[e["pos"][j] for j in arm.joints] + [e["ee_pos"][a]]
+                for a, arm in enumerate(self.robot.arms)]
+
+        def segment(link: tuple[int, int]) -> tuple[ca.SX, ca.SX]:
+            return ends[link[0]][link[1] - 1], ends[link[0]][link[1]]
+
+        dist = []
+        arm_names = [arm.name for arm in self.robot.arms]
+        radius, box = self.scenario.capsule_radius, self.scenario.base_box
+        for first, second in capsule_pairs(len(ends), links, base=box is not None):
+            label = f"{arm_names[first[0]]}{first[1]}-"
+            if second is None:
+                dist.append(segment_box(*segment(first), np.array(box)) - radius)
+                self.pair_names.append(label + "base")
+            else:
+                dist.append(segment_segment(*segment(first), *segment(second)) - 2 * radius)
+                self.pair_names.append(label + f"{arm_names[second[0]]}{second[1]}")
+        return ca.Function("clearance", [theta], [ca.vertcat(*dist)])
+
+    def expressions(self, x: ca.MX, tf: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
+        """F (the formulation's cost), G (task rows, then clearances; no hull rows) and the
+        terms (in the order of :attr:`term_names`) of x executed in tf seconds."""
+        opts, sc, bz = self.options, self.scenario, self.bezier
+        p = bz.control_points(x)
+        att = self.rollout_model.attitude(p)
+        theta_f, quat_f = att["theta"][:, -1], att["quat"][:, -1]
+        _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
+        terms: dict[str, ca.MX] = {}
+        rows: list[ca.MX] = []  # constrained-formulation task rows
+        residuals: list[ca.MX] = []  # penalty-formulation squared normalised errors
+        goals = sc.task.frames(self.model, tf)
+        if sc.task.moving:
+            j_g = self.model.generalized_jacobian(theta_f)
+            rate_f = att["dtheta"][:, -1] / tf
+            rot_b = quat_to_rotation(quat_f)
+        sin_half = math.sin(opts.orientation_tol / 2)
+        for a, (arm, goal) in enumerate(zip(self.robot.arms, goals, strict=True)):
+            dp = ee_pos[3 * a:3 * a + 3] - goal.pos
+            terms[f"e_p_{arm.name}"] = ca.norm_2(dp)
+            pos_sq = ca.sumsqr(dp) / opts.position_tol**2
+            rows.append(pos_sq - 1)
+            residuals.append(pos_sq)
+            if sc.orientation:
+                rot = ca.reshape(ee_rot[9 * a:9 * a + 9], 3, 3).T
+                frob = ca.sumsqr(rot - goal.rot)
+                terms[f"e_o_{arm.name}"] = 2 * ca.asin(ca.fmin(1, ca.sqrt(frob / 8)))
+                rot_sq = frob / (8 * sin_half**2)
+                rows.append(rot_sq - 1)
+                residuals.append(rot_sq)
+            if sc.task.moving:
+                v_e = rot_b @ (j_g[6 * a:6 * a + 3, :] @ rate_f)
+                dv = v_e - goal.vel
+                terms[f"e_v_{arm.name}"] = ca.norm_2(dv)
+                vel_sq = ca.sumsqr(dv) / opts.velocity_tol**2
+                rows.append(vel_sq - 1)
+                residuals.append(vel_sq)
+        quat = att["quat"]
+        delta = 2 * ca.atan2(ca.sqrt(ca.sum1(quat[1:, :] ** 2) + ATTITUDE_EPS), quat[0, :])
+        terms["phi_int"] = ca.mtimes(delta**2, ca.DM(node_weights(opts.steps)))
+        terms["phi_f"] = delta[-1]
+        terms["phi_max"] = ca.mmax(delta)
+        if sc.reactionless:
+            excess = terms["phi_f"] / opts.phi_f_max - 1
+            rows.append(excess)
+            residuals.append(ca.fmax(excess, 0) ** 2)
+        collision: list[ca.MX] = []
+        if self.clearance is not None:
+            tau = np.linspace(0.0, 1.0, opts.check_times)[1:]  # θ(0) = θ₀ is not a variable
+            start = self.clearance(sc.theta0)
+            clear = ca.horzcat(start, self.clearance.map(len(tau))(
+                ca.mtimes(p, ca.DM(bernstein(opts.degree, tau)))))
+            terms["d_min"] = ca.mmin(clear)
+            collision.append(ca.vec((opts.d_safe - clear) / CLEARANCE_SCALE))
+        nodes, weights = leggauss(opts.degree)
+        acc = ca.mtimes(p, ca.DM(derivative_basis(opts.degree, (nodes + 1) / 2, 2)))
+        terms["effort"] = ca.mtimes(ca.sum1(acc**2), ca.DM(weights / 2)) / tf**3
+        terms["tf"] = tf
+        objective = terms[sc.objective]
+        if opts.formulation == "constrained":
+            f, g = objective, ca.vertcat(*rows, *collision)
+        else:
+            scale = opts.objective_scale or OBJECTIVE_SCALES[sc.objective]
+            f = objective / scale + opts.penalty_weight * sum(residuals)
+            g = ca.vertcat(*collision)
+        self.term_names = list(terms)
+        self.n_task_rows = len(rows) if opts.formulation == "constrained" else 0
+        return f, g, ca.vertcat(*terms.values())
+
+    def nlp(self) -> NLP:
+        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``)."""
+        bz = self.bezier
+        rule = bz.tf_mode == "rule"
+        n_var = bz.n_var
+        z = ca.MX.sym("z", n_var + rule)
+        x = z[:n_var]
+        tf = z[n_var] if rule else bz.execution_time(x)
+        f, g, _ = self.function(x, tf)
+        g = ca.vertcat(g, bz.hull_conditions(x, tf=tf))
+        lbz, ubz = bz.lower_bounds, bz.upper_bounds
+        if rule:
+            lbz = np.append(lbz, self.options.t_min)
+            ubz = np.append(ubz, self.options.tf_bounds[1])
+        return NLP(z, f, g, lbz, ubz, n_var)
+
+
+def node_weights(steps: int) -> np.ndarray:
+    """Quadrature weights on the N+1 equally spaced nodes of [0, 1]: Simpson for even N,
+    trapezoid otherwise."""
+    h = 1.0 / steps
+    if steps % 2 == 0:
+        w = np.ones(steps + 1)
+        w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+        return w * h / 3.0
+    w = np.full(steps + 1, h)
+    w[[0, -1]] = h / 2
+    return w

@@ -5,6 +5,11 @@ repository. A library is keyed by the SHA-256 of the generated C code, the compi
 CasADi version and the processor, so any change in what generated it makes a new one. Without a C
 compiler the Function is returned as it is and runs on CasADi's virtual machine.
 
+Each library has a record beside it (``<library>.sha256``: size and SHA-256, written at build
+time); a library is loaded only when it matches its record, and is rebuilt otherwise, so a file
+cut short, overwritten or foreign is never loaded. A cache that cannot be written, or a build that
+fails, leaves the Function on the virtual machine with a warning.
+
 Flags: ``-march=native`` (the library is built where it runs) and ``-ffinite-math-only``, which
 lets gcc inline ``fmin``/``fmax``. The kernels never form NaN or inf (every division is guarded,
 and problems reject non-finite input), and the tests check the compiled code against the VM.
@@ -57,23 +62,121 @@ def processor() -> str:
     return platform.machine() + "".join(lines)
 
 
-def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> str | None:
-    """Compile ``source`` into ``lib`` atomically; None on success, else the compiler's error."""
-    partial = lib.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [compiler, *flags, "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
-    result = subprocess.run(cmd, capture_output=True, text=True)
-    if result.returncode != 0:
+def _record(lib: Path) -> Path:
+    """The library's record: its size and SHA-256, written at build time."""
+    return lib.with_suffix(".sha256")
+
+
+def _fingerprint(path: Path) -> str:
+    """``"<size> <sha256>"`` of a file."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return f"{path.stat().st_size} {digest.hexdigest()}"
+
+
+def _elf_complete(lib: Path) -> bool:
+    """Whether ``lib`` is a 64-bit ELF file that ends where its section headers do (a linked
+    library's last part), i.e. is not cut short."""
+    try:
+        with open(lib, "rb") as f:
+            head = f.read(64)
+        size = lib.stat().st_size
+    except OSError:
+        return False
+    if len(head) < 64 or head[:4] != b"\x7fELF" or head[4] != 2:
+        return False
+    order = "little" if head[5] == 1 else "big"
+    shoff = int.from_bytes(head[0x28:0x30], order)
+    entsize, count = (int.from_bytes(head[i:i + 2], order) for i in (0x3A, 0x3C))
+    return shoff > 0 and shoff + entsize * count == size
+
+
+def _intact(lib: Path) -> bool:
+    """Whether ``lib`` is the library that was built: its size and checksum match its record.
+
+    A library without a record (built before records were kept) is checked for completeness as
+    an ELF file and, if complete, given a record now.
+    """
+    if not lib.is_file():
+        return False
+    record = _record(lib)
+    try:
+        if record.is_file():
+            return record.read_text().strip() == _fingerprint(lib)
+        if not _elf_complete(lib):
+            return False
+        _atomic_text(record, _fingerprint(lib))
+    except OSError:
+        return _elf_complete(lib)  # a read-only cache: trust a complete ELF file
+    return True
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    partial = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    try:
+        partial.write_text(text + "\n")
+        os.replace(partial, path)
+    finally:
         partial.unlink(missing_ok=True)
-        return result.stderr[-2000:]
-    os.replace(partial, lib)
+
+
+def _remove_stale(directory: Path) -> None:
+    """Delete temporary files of builds whose process no longer exists."""
+    for path in directory.glob("*.tmp"):
+        try:
+            pid = int(path.name.split(".")[-2])
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            path.unlink(missing_ok=True)
+        except (ValueError, IndexError, PermissionError, OSError):
+            continue
+
+
+def _discard(lib: Path) -> None:
+    for path in (lib, _record(lib)):
+        try:
+            path.unlink(missing_ok=True)
+        except OSError:
+            pass
+
+
+def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> str | None:
+    """Compile ``source`` into ``lib`` atomically, its record first; None on success, else the
+    error. The record is renamed into place before the library, so a library never has the
+    record of another build for long: an interrupted build leaves a mismatch and is rebuilt."""
+    _remove_stale(lib.parent)
+    partial = lib.with_name(f"{lib.stem}.{os.getpid()}.tmp")
+    cmd = [compiler, *flags, "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
+    try:
+        result = subprocess.run(cmd, capture_output=True, text=True)
+        if result.returncode != 0:
+            return result.stderr[-2000:]
+        _atomic_text(_record(lib), _fingerprint(partial))
+        os.replace(partial, lib)
+    except OSError as error:
+        return f"{type(error).__name__}: {error}"
+    finally:
+        partial.unlink(missing_ok=True)
     return None
+
+
+def _load(name: str, lib: Path) -> ca.Function | None:
+    try:
+        return ca.external(name, str(lib))
+    except RuntimeError:
+        return None
 
 
 def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS) -> ca.Function:
     """``fn`` as a compiled external Function, or ``fn`` itself when no compiler is found.
 
-    Compilation happens once per distinct source; later calls load the cached library. If the
-    build fails with ``flags`` it is retried with the portable ``-O2``, then left to the VM.
+    Compilation happens once per distinct source; later calls load the cached library after
+    checking its size and SHA-256 against the record written when it was built. A damaged
+    library (cut short, overwritten, foreign) is rebuilt. If the build fails with ``flags`` it
+    is retried with the portable ``-O2``; if that fails too (or the cache cannot be written),
+    ``fn`` runs on the VM, with a warning.
     """
     compiler = find_compiler()
     if compiler is None:
@@ -81,18 +184,31 @@ def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS) -> ca
                       "(slower)", RuntimeWarning, stacklevel=2)
         return fn
     name = fn.name()
+    error = None
+    try:
+        directory = cache_dir()
+    except OSError as exc:
+        directory, error = None, f"cache directory unusable: {exc}"
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         gen.add(fn)
         source = Path(gen.generate(tmp + os.sep))
         code = source.read_text()
-        for attempt in (flags, PORTABLE_FLAGS):
+        for attempt in (flags, PORTABLE_FLAGS) if directory is not None else ():
             key = hashlib.sha256("\n".join([code, compiler, *attempt, ca.__version__,
                                             processor()]).encode()).hexdigest()[:20]
-            lib = cache_dir() / f"{name}_{key}.so"
-            error = None if lib.exists() else _build(compiler, attempt, source, lib)
-            if error is None:
-                return ca.external(name, str(lib))
+            lib = directory / f"{name}_{key}.so"
+            for _ in range(2):  # a library that is intact but does not load is rebuilt once
+                if not _intact(lib):
+                    _discard(lib)
+                    error = _build(compiler, attempt, source, lib)
+                    if error is not None:
+                        break
+                loaded = _load(name, lib)
+                if loaded is not None:
+                    return loaded
+                error = f"{lib} does not load as {name}"
+                _discard(lib)
     warnings.warn(f"compiling {name} failed, using the virtual machine: {error}",
                   RuntimeWarning, stacklevel=2)
     return fn

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from trajopt.urdf import check as urdf_check
+
 REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 
 
@@ -45,6 +47,7 @@ class Robot:
         self.name = name or self.urdf.stem
         if not self.urdf.is_file():
             raise FileNotFoundError(f"URDF file not found: {self.urdf}")
+        urdf_check(self.urdf)
         try:
             model = pin.buildModelFromUrdf(str(self.urdf), pin.JointModelFreeFlyer())
         except (RuntimeError, ValueError) as exc:

@@ -1,0 +1,77 @@
+"""Checks of a URDF's numbers before Pinocchio loads it.
+
+Pinocchio's URDF parser reports bad values (``mass="abc"``) only on stderr and loads the link
+without them, and it accepts negative masses and zero joint axes. :func:`check` reads the XML
+itself and raises a ValueError naming the file, the link or joint, and the field.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+LIMITS = ("lower", "upper", "velocity", "effort")
+
+
+def check(path: str | Path) -> None:
+    """Validate the links' inertial values and the joints' origins, axes and limits."""
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as error:
+        raise ValueError(f"{path}: not well-formed XML: {error}") from None
+    if root.tag != "robot":
+        raise ValueError(f"{path}: the root element is <{root.tag}>, not <robot>")
+    for link in root.iter("link"):
+        where = f"{path}: link '{link.get('name')}'"
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = inertial.find("mass")
+        if mass is not None:
+            _numbers(mass, "value", 1, f"{where}: inertial mass", minimum=0.0)
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            for name in INERTIA:
+                _numbers(inertia, name, 1, f"{where}: inertia {name}",
+                         minimum=0.0 if name in ("ixx", "iyy", "izz") else -math.inf,
+                         default="0")
+        _origin(inertial, f"{where}: inertial origin")
+    for joint in root.iter("joint"):
+        where = f"{path}: joint '{joint.get('name')}'"
+        _origin(joint, f"{where}: origin")
+        axis = joint.find("axis")
+        if axis is not None:
+            xyz = _numbers(axis, "xyz", 3, f"{where}: axis xyz", default="1 0 0")
+            if math.hypot(*xyz) == 0.0:
+                raise ValueError(f"{where}: axis xyz must not be zero, got {axis.get('xyz')!r}")
+        limit = joint.find("limit")
+        if limit is not None:
+            for name in LIMITS:
+                if limit.get(name) is not None:
+                    _numbers(limit, name, 1, f"{where}: limit {name}",
+                             minimum=0.0 if name in ("velocity", "effort") else -math.inf)
+
+
+def _origin(element: ET.Element, where: str) -> None:
+    origin = element.find("origin")
+    if origin is not None:
+        for name in ("xyz", "rpy"):
+            _numbers(origin, name, 3, f"{where} {name}", default="0 0 0")
+
+
+def _numbers(element: ET.Element, name: str, count: int, where: str,
+             minimum: float = -math.inf, default: str | None = None) -> list[float]:
+    """The ``count`` finite numbers ≥ ``minimum`` of attribute ``name``; a ValueError if not."""
+    text = element.get(name, default)
+    try:
+        values = [float(v) for v in (text or "").split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) and v >= minimum for v in values):
+        kind = "a finite number" if count == 1 else f"{count} finite numbers"
+        bound = f" >= {minimum:g}" if math.isfinite(minimum) else ""
+        raise ValueError(f"{where} must be {kind}{bound}, got {text!r}")
+    return values

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 
 DEG = math.pi / 180.0
@@ -58,7 +59,7 @@ class Options:
 
 CHOICES = {"base": ("floating", "fixed"), "formulation": ("constrained", "penalty"),
            "tf_mode": ("rule", "fixed", "variable")}
-INTEGERS = {"degree": 5, "steps": 1, "check_times": 2}  # name -> minimum
+INTEGERS = {"degree": (5, 30), "steps": (1, 2000), "check_times": (2, 1000)}  # name -> range
 POSITIVE = ("t_min", "position_tol", "orientation_tol", "velocity_tol", "phi_f_max",
             "penalty_weight")
 NAMES = tuple(f.name for f in fields(Options))
@@ -69,15 +70,20 @@ def make_options(defaults: dict, user: dict) -> Options:
     unknown = sorted(set(user) - set(NAMES))
     if unknown:
         raise ValueError(f"unknown option(s) {unknown}; valid options: {list(NAMES)}")
-    opts = replace(Options(), **{**defaults, **user})
+    values = {**defaults, **user}
+    for name, value in values.items():  # numpy integers (np.int64(20)) count as integers
+        if isinstance(value, numbers.Integral) and not isinstance(value, bool | int):
+            values[name] = int(value)
+    opts = replace(Options(), **values)
     for name, valid in CHOICES.items():
         if getattr(opts, name) not in valid:
             raise ValueError(f"option {name} must be one of {list(valid)}, "
                              f"got {getattr(opts, name)!r}")
-    for name, minimum in INTEGERS.items():
+    for name, (minimum, maximum) in INTEGERS.items():
         value = getattr(opts, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise ValueError(f"option {name} must be an integer >= {minimum}, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= maximum:
+            raise ValueError(f"option {name} must be an integer in [{minimum}, {maximum}], "
+                             f"got {value!r}")
     for name in POSITIVE:
         _positive(name, getattr(opts, name))
     _positive("d_safe", opts.d_safe, allow_zero=True)
@@ -87,6 +93,9 @@ def make_options(defaults: dict, user: dict) -> Options:
         _positive("tf", opts.tf)
     if opts.tf_mode == "fixed" and opts.tf is None:
         raise ValueError("option tf is required when tf_mode is 'fixed'")
+    if opts.tf_mode != "fixed" and opts.tf is not None:
+        raise ValueError(f"option tf is used only when tf_mode is 'fixed', got tf={opts.tf!r} "
+                         f"with tf_mode={opts.tf_mode!r}")
     lo, hi = _pair("tf_bounds", opts.tf_bounds)
     if not 0 < lo < hi:
         raise ValueError(f"option tf_bounds must satisfy 0 < lower < upper, got {opts.tf_bounds!r}")

@@ -42,10 +42,15 @@ class Problem:
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def succeeded(self, x: np.ndarray) -> bool | None:
+        """Whether the point x meets this problem's own success criteria; None when it has none
+        beyond G ≤ 0 (then a solver's feasibility decides). Scenarios use SPEC §4."""
+        return None
+
     def check_batch(self, X: np.ndarray, field: str = "X",
                     allow_empty: bool = False) -> np.ndarray:
         """X as a float (m, n_var) array; ValueError naming ``field`` for a bad shape or value."""
-        X = np.asarray(X, dtype=float)
+        X = as_floats(X, field)
         if X.ndim == 1:
             X = X[None, :]
         if X.ndim != 2 or X.shape[1] != self.n_var or (X.shape[0] == 0 and not allow_empty):
@@ -56,6 +61,23 @@ class Problem:
             bad = np.argwhere(~np.isfinite(X))[0]
             raise ValueError(f"{field} must be finite, got {X[tuple(bad)]!r} at {tuple(bad)}")
         return X
+
+    def check_point(self, x: np.ndarray, field: str = "x", in_box: bool = False) -> np.ndarray:
+        """One point x as a float (n_var,) array (shape (n_var,) or (1, n_var)); ValueError
+        naming ``field`` for more rows, a bad value or, with ``in_box``, a value outside
+        [lower, upper]."""
+        X = as_floats(x, field)
+        if X.ndim == 2 and len(X) != 1:
+            raise ValueError(f"{field} must be one point of shape ({self.n_var},), got {len(X)} "
+                             f"rows (shape {X.shape})")
+        x = self.check_batch(X, field)[0]
+        if in_box:
+            outside = (x < self.lower) | (x > self.upper)
+            if outside.any():
+                i = int(np.argmax(outside))
+                raise ValueError(f"{field}[{i}] = {x[i]!r} is outside the box "
+                                 f"[{self.lower[i]!r}, {self.upper[i]!r}]")
+        return x
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r}, n_var={self.n_var}, n_con={self.n_con})"
@@ -95,6 +117,16 @@ class FunctionProblem(Problem):
         if G.shape != (len(X), self.n_con):
             raise ValueError(f"constraints must map (m, n) to (m, {self.n_con}), got {G.shape}")
         return F, G
+
+
+def as_floats(X, field: str) -> np.ndarray:
+    """X as a float array; ValueError naming ``field`` for text, complex or ragged input."""
+    if np.iscomplexobj(X):
+        raise ValueError(f"{field} must be real, got a complex array")
+    try:
+        return np.asarray(X, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{field} must be an array of real numbers: {error}") from None
 
 
 def check_box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -253,11 +253,11 @@ class ScenarioProblem(Problem):
 
     def execution_time(self, x: np.ndarray) -> float:
         """t_f of x, s."""
-        return float(self.bezier.execution_time(self.check_batch(x, "x"))[0])
+        return float(self.bezier.execution_time(self.check_point(x, "x")[None, :])[0])
 
     def rollout(self, x: np.ndarray) -> Trajectory:
         """The planned motion of x on the N+1 rollout nodes, with ``d_min`` per node."""
-        x = self.check_batch(x, "x")[0]
+        x = self.check_point(x, "x", in_box=True)
         p = self.bezier.control_points(x)
         traj = self.rollout_model.trajectory(p, self.execution_time(x))
         clear = self.clearances(traj.theta)
@@ -281,8 +281,10 @@ class ScenarioProblem(Problem):
         ``e_v``, ``phi_int`` (rad²), ``phi_f``, ``phi_max`` (rad), ``d_min`` (m, NaN without
         collision checks), ``tf`` (s), ``effort`` (rad²/s³), ``torque_max`` (N·m, by Pinocchio's
         inverse dynamics along the rollout; skipped with ``torques=False``) and ``success``.
+        x must be one point in the box [lower, upper] (else a ValueError: outside it, t_f or
+        the joint positions leave their bounds and the plan is not defined).
         """
-        x = self.check_batch(x, "x")
+        x = self.check_point(x, "x", in_box=True)[None, :]
         F, G, T = self._evaluate_all(x)
         out = {name: float(v) for name, v in zip(self.term_names, T[0], strict=True)}
         out["objective"] = out[self.scenario.objective]
@@ -301,6 +303,10 @@ class ScenarioProblem(Problem):
             out["torque_max"] = float(np.abs(tau).max())
         out["success"] = self._success(out, G[0])
         return out
+
+    def succeeded(self, x: np.ndarray) -> bool:
+        """SPEC §4 success of x (``metrics(x)["success"]``): what solvers report as success."""
+        return self.metrics(x, torques=False)["success"]
 
     def _success(self, m: dict, g: np.ndarray) -> bool:
         ok = m["e_p"] <= SUCCESS["position"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 
 from problems.problem import Problem
+from solvers import options as opt
 from solvers.feasibility import better
 from solvers.ipopt import Ipopt
 from solvers.pso import ConstrainedPSO
@@ -33,6 +34,7 @@ class Hybrid:
     def solve(self, problem: Problem, seed: int | None = None) -> Result:
         """Swarm with ``seed``, then IPOPT from its best point."""
         start = time.perf_counter()
+        seed = opt.seed(seed)
         swarm = self.pso.solve(problem, seed=seed)
         polish = self.ipopt.solve(problem, x0=swarm.x)
         kept = polish if bool(better(polish.f, polish.violation, swarm.f, swarm.violation)) \
@@ -40,7 +42,7 @@ class Hybrid:
         stage = "ipopt" if kept is polish else "pso"
         return Result(
             x=kept.x, f=kept.f, violation=kept.violation, feasible=kept.feasible,
-            success=kept.feasible and (kept is swarm or polish.success),
+            success=kept.success,
             status=f"{swarm.status}+{polish.status}",
             message=f"PSO: {swarm.message}; IPOPT: {polish.message}; kept the {stage} point",
             nit=swarm.nit + polish.nit, nfev=swarm.nfev + polish.nfev,

@@ -8,6 +8,8 @@ time are reported as they are; a failed solve is never dressed up as a success.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
 
 import casadi as ca
@@ -16,7 +18,7 @@ import numpy as np
 from problems.problem import Problem
 from solvers import options as opt
 from solvers.feasibility import best_index, violation
-from solvers.result import Result
+from solvers.result import Result, judge
 from trajopt.codegen import LARGE_FLAGS, compile_function
 
 DEFAULTS = {
@@ -66,6 +68,8 @@ class Ipopt:
             raise ValueError(f"option compiled must be True or False, got {o['compiled']!r}")
         if o["ipopt_options"] is not None and not isinstance(o["ipopt_options"], dict):
             raise ValueError(f"option ipopt_options must be a dict, got {o['ipopt_options']!r}")
+        if o["ipopt_options"]:
+            check_ipopt_options(o["ipopt_options"])
         self.options = o
         self._solvers: dict[int, tuple] = {}
 
@@ -102,11 +106,14 @@ class Ipopt:
         """Minimise ``problem`` from x0 (default: the problem's default guess), then from
         ``multistart − 1`` random points; returns the best start by Deb's rules."""
         start = time.perf_counter()
+        seed = opt.seed(seed)
+        if x0 is not None:
+            x0 = problem.check_point(x0, "x0")
         nlp, solver = self._solver(problem)
         if x0 is None:
             x0 = problem.default_guess() if hasattr(problem, "default_guess") else \
                 (problem.lower + problem.upper) / 2
-        starts = [problem.check_batch(x0, "x0")[0]]
+        starts = [problem.check_point(x0, "x0")]
         rng = np.random.default_rng(seed)
         starts += list(rng.uniform(problem.lower, problem.upper,
                                    size=(self.options["multistart"] - 1, problem.n_var)))
@@ -117,7 +124,8 @@ class Ipopt:
         nfev = sum(r["nfev"] for r in runs)
         return Result(
             x=best["x"], f=best["f"], violation=best["violation"], feasible=feasible,
-            success=feasible and best["status"] in SUCCEEDED, status=best["status"],
+            success=judge(problem, best["x"], feasible, best["status"] in SUCCEEDED),
+            status=best["status"],
             message=f"IPOPT: {best['status']} after {best['iterations']} iterations"
             + ("" if feasible else f"; infeasible (violation {best['violation']:.3g})"),
             nit=sum(r["iterations"] for r in runs), nfev=nfev,
@@ -145,3 +153,20 @@ class Ipopt:
                 "time": time.perf_counter() - t,
                 "trace_f": np.asarray(trace.get("obj", []), dtype=float),
                 "trace_inf_pr": np.asarray(trace.get("inf_pr", []), dtype=float)}
+
+
+def check_ipopt_options(options: dict) -> None:
+    """Ask IPOPT itself whether it accepts ``options`` (names, types, ranges) by building a
+    one-variable nlpsol with them; a ValueError with IPOPT's explanation if not."""
+    x = ca.MX.sym("x")
+    settings = {"ipopt": {"sb": "yes", "print_level": 0, **options}, "print_time": False}
+    printed = io.StringIO()  # IPOPT explains a rejected option on CasADi's (Python's) stdout
+    try:
+        with contextlib.redirect_stdout(printed):
+            ca.nlpsol("ipopt_options_check", "ipopt", {"x": x, "f": x**2}, settings)
+    except RuntimeError as error:
+        reason = str(error).strip().splitlines()[-1].split(": ", 1)[-1]
+        explanation = [line.strip() for line in printed.getvalue().splitlines()
+                       if line.startswith("Setting:")]
+        raise ValueError(f"option ipopt_options {options!r}: IPOPT rejects it: "
+                         + "; ".join([reason, *explanation])) from None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 
 def merge(solver: str, defaults: dict, given: dict) -> dict:
@@ -32,6 +33,22 @@ def number(name: str, value, minimum: float = 0.0, strict: bool = True,
         bound = f"> {minimum}" if strict else f">= {minimum}"
         upper = f" and <= {maximum}" if math.isfinite(maximum) else ""
         raise ValueError(f"option {name} must be a finite number {bound}{upper}, got {value!r}")
+
+
+def boolean(name: str, value) -> None:
+    """``value`` is True or False (not a string such as ``"False"``, which would count as
+    true)."""
+    if not isinstance(value, bool):
+        raise ValueError(f"option {name} must be True or False, got {value!r}")
+
+
+def seed(value) -> int | None:
+    """A solve's seed: None or an integer >= 0 (numpy integers too), as an int."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+        raise ValueError(f"seed must be None or an integer >= 0, got {value!r}")
+    return int(value)
 
 
 def choice(name: str, value, valid: tuple[str, ...]) -> None:

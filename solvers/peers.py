@@ -4,8 +4,8 @@ pyswarms' GlobalBestPSO on a static penalty F + penalty·V, pymoo's PSO (constra
 inequality constraints) and scipy's differential_evolution (a vectorised NonlinearConstraint).
 Each gets a budget of problem evaluations (``max_evaluations``). pyswarms and pymoo are the
 optional extra ``pip install -e ".[peers]"``; constructing a solver whose library is missing raises
-an ImportError that says so. The result's ``success`` is "feasible", as the peers report no status
-of their own.
+an ImportError that says so. The result's ``success`` is the problem's verdict on the point
+(:func:`solvers.result.judge`), as the peers report no status of their own.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 from problems.problem import Problem
 from solvers import options as opt
 from solvers.feasibility import violation
-from solvers.result import Result
+from solvers.result import Result, judge
 
 
 def _require(module: str, solver: str) -> None:
@@ -44,6 +44,7 @@ class _Peer:
     def solve(self, problem: Problem, seed: int | None = None) -> Result:
         """Minimise ``problem`` within ``max_evaluations`` problem evaluations."""
         start = time.perf_counter()
+        seed = opt.seed(seed)
         count = [0]
 
         def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,7 +54,8 @@ class _Peer:
         x = np.clip(self._minimise(problem, evaluate, seed), problem.lower, problem.upper)
         F, G = problem.evaluate(x[None, :])
         v = float(violation(G, tol=self.options["feasibility_tol"])[0])
-        return Result(x=x, f=float(F[0]), violation=v, feasible=v == 0, success=v == 0,
+        return Result(x=x, f=float(F[0]), violation=v, feasible=v == 0,
+                      success=judge(problem, x, v == 0, True),
                       status="max_evaluations", message=f"{self.name}: {count[0]} evaluations",
                       nit=0, nfev=count[0], wall_time=time.perf_counter() - start, seed=seed,
                       solver=self.name)

@@ -16,7 +16,7 @@ import numpy as np
 from problems.problem import Problem
 from solvers import options as opt
 from solvers.feasibility import best_index, better, violation, worst_index
-from solvers.result import Result
+from solvers.result import Result, judge
 
 DEFAULTS = {
     "swarm_size": 40,
@@ -116,6 +116,11 @@ class ConstrainedPSO:
         opt.integer("swarm_size", o["swarm_size"], 2)
         opt.integer("max_iterations", o["max_iterations"], 1)
         opt.integer("max_evaluations", o["max_evaluations"], 1, optional=True)
+        if o["max_evaluations"] is not None and isinstance(o["swarm_size"], int) \
+                and o["max_evaluations"] < o["swarm_size"]:
+            raise ValueError(f"option max_evaluations ({o['max_evaluations']!r}) must be at "
+                             f"least swarm_size ({o['swarm_size']!r}): the first swarm alone "
+                             "needs that many evaluations")
         opt.number("max_time", o["max_time"], optional=True)
         for name in ("c1", "c2", "penalty_factor", "mutation_scale"):
             opt.number(name, o[name], strict=False)
@@ -134,6 +139,16 @@ class ConstrainedPSO:
         opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
         opt.number("epsilon_control", o["epsilon_control"], strict=False, maximum=1.0)
         opt.number("epsilon_exponent", o["epsilon_exponent"], strict=False)
+        for name in ("mutation", "progress", "keep_swarm"):
+            opt.boolean(name, o[name])
+        if o["constraint_scale"] is not None:
+            try:
+                scale = np.asarray(o["constraint_scale"], dtype=float)
+            except (TypeError, ValueError):
+                scale = np.array(np.nan)
+            if scale.ndim > 1 or not np.all(np.isfinite(scale) & (scale > 0)):
+                raise ValueError(f"option constraint_scale must be a positive finite number or "
+                                 f"1-D array, got {o['constraint_scale']!r}")
         if o["callback"] is not None and not callable(o["callback"]):
             raise ValueError(f"option callback must be callable, got {o['callback']!r}")
         self.options = o
@@ -141,6 +156,7 @@ class ConstrainedPSO:
     def solve(self, problem: Problem, seed: int | None = None) -> Result:
         """Minimise ``problem`` from a swarm drawn with ``np.random.default_rng(seed)``."""
         o = self.options
+        seed = opt.seed(seed)
         lower, upper = problem.lower, problem.upper
         n, size = problem.n_var, o["swarm_size"]
         scale = self._scale(problem)
@@ -249,7 +265,9 @@ class ConstrainedPSO:
             best.f, best.v = (float(a[0]) for a in self._measure(problem, best.x[None, :],
                                                                    scale))
             nfev += 1
-        return self._result(best, status, nit, nfev, start, seed, history)
+        result = self._result(best, status, nit, nfev, start, seed, history)
+        result.success = judge(problem, result.x, result.feasible, status != "interrupted")
+        return result
 
     def _measure(self, problem: Problem, points: np.ndarray,
                  scale: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -299,10 +317,11 @@ class ConstrainedPSO:
         s = self.options["constraint_scale"]
         if s is None:
             return None
-        s = np.broadcast_to(np.asarray(s, dtype=float), (problem.n_con,))
-        if not np.all(np.isfinite(s) & (s > 0)):
-            raise ValueError(f"option constraint_scale must be positive and finite, got {s!r}")
-        return s
+        s = np.asarray(s, dtype=float)
+        if s.size not in (1, problem.n_con):
+            raise ValueError(f"option constraint_scale must have 1 or n_con = {problem.n_con} "
+                             f"entries for {problem.name}, got {s.size}")
+        return np.broadcast_to(s.ravel(), (problem.n_con,))
 
     def _initial_swarm(self, problem: Problem) -> np.ndarray | None:
         x0 = self.options["initial_swarm"]

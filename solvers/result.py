@@ -16,7 +16,9 @@ class Result:
         f: its objective F.
         violation: its total scaled constraint violation V (0 when feasible).
         feasible: V ≤ the solver's feasibility tolerance.
-        success: the solver ended normally and ``x`` is feasible (False whenever it is not).
+        success: the solver ended normally and ``x`` meets the problem's success criteria: for
+            a scenario ``metrics(x)["success"]`` (SPEC §4; so a penalty formulation never
+            claims an unreachable target), for other problems feasibility (see :func:`judge`).
         status: a short code: ``"max_iterations"``, ``"max_evaluations"``, ``"max_time"``,
             ``"target"``, ``"stall"``, ``"callback"``, ``"interrupted"``, or IPOPT's return status.
         message: one line for people.
@@ -50,3 +52,12 @@ class Result:
         return (f"Result(solver={self.solver!r}, f={self.f:.6g}, violation={self.violation:.3g}, "
                 f"success={self.success}, status={self.status!r}, nit={self.nit}, "
                 f"nfev={self.nfev}, wall_time={self.wall_time:.2f})")
+
+
+def judge(problem, x: np.ndarray, feasible: bool, ended: bool) -> bool:
+    """A result's ``success``: the solver ended normally (``ended``) and x meets the problem's
+    own criteria (``problem.succeeded(x)``), or is ``feasible`` when the problem has none."""
+    if not ended:
+        return False
+    verdict = problem.succeeded(x) if hasattr(problem, "succeeded") else None
+    return bool(feasible if verdict is None else verdict)

@@ -117,7 +117,9 @@ def animate(run_dir: Path, run_id: str, out: Path | None = None, fps: int = 10) 
 def _load(run_dir: Path, run_id: str, done: dict[str, dict]) -> tuple[dict, dict]:
     """The record and arrays of ``run_id`` among the finished runs ``done``."""
     if run_id not in done:
-        raise ValueError(f"run {run_id!r} is not a finished run in {run_dir}; finished runs: "
+        reason = runs.damage(run_dir, run_id)
+        raise ValueError(f"run {run_id!r} is not a finished run in {run_dir}"
+                         + (f" ({reason})" if reason else "") + "; finished runs: "
                          f"{sorted(done)[:20]}{' …' if len(done) > 20 else ''}")
     return done[run_id], runs.arrays_of(run_dir, run_id)
 

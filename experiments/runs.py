@@ -8,7 +8,9 @@ arrays: the solution ``x``, the solver's history (``history_*``; a hybrid's IPOP
 clearances (m), joint torques (N·m), the arms' joint points and the goal positions (m, Σ_I).
 
 Files are written to a temporary name and renamed, NPZ first, so a JSON file exists only for a
-finished, complete run. Only the process that gathers results writes files.
+finished, complete run. Only the process that gathers results writes files. On resume every run
+file is checked (the JSON parses and has a run's fields, the NPZ opens and holds its arrays); a
+damaged run is done again, and readers name the damaged file.
 """
 
 from __future__ import annotations
@@ -34,6 +36,11 @@ from trajopt import pinocchio_reference as ref
 from trajopt.trajectory import Trajectory
 
 SOURCES = ("trajopt", "problems", "solvers", "experiments", "pyproject.toml")
+RECORD_FIELDS = {"id": str, "experiment": str, "scenario": str, "solver": str, "state": str}
+DONE_FIELDS = {"result": dict, "metrics": dict, "geometry": dict}
+ARRAYS = ("x", "t", "theta", "control_points", "tf")  # in the NPZ of every finished run
+SPEC_FIELDS = ("scenario", "scenario_options", "solver", "solver_type", "solver_options",
+               "seed")
 _problems: dict[str, problems.ScenarioProblem] = {}
 _solvers: dict[str, object] = {}
 
@@ -178,31 +185,104 @@ def write_json(path: Path, data: dict) -> None:
     atomic_write(path, lambda f: f.write(json.dumps(data, indent=1, allow_nan=False).encode()))
 
 
+def read_json(path: Path) -> dict:
+    """A JSON object from ``path``; a ValueError naming the file if it is damaged."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{path}: damaged or unreadable JSON file ({error})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    return data
+
+
+def read_record(path: Path) -> dict:
+    """The run record in ``path``, checked: a ValueError naming the file and the field."""
+    record = read_json(path)
+    fields = {**RECORD_FIELDS, **(DONE_FIELDS if record.get("state") == "done" else {})}
+    for name, kind in fields.items():
+        if not isinstance(record.get(name), kind):
+            raise ValueError(f"{path}: not a run record: field {name!r} must be a "
+                             f"{kind.__name__}, got {record.get(name)!r}")
+    if record["id"] != path.stem:
+        raise ValueError(f"{path}: not a run record: its id {record['id']!r} is not the file's "
+                         "name")
+    return record
+
+
+def intact_arrays(path: Path) -> bool:
+    """Whether the NPZ ``path`` opens and every array (``ARRAYS`` among them) reads back."""
+    try:
+        with np.load(path) as data:
+            for name in data.files:
+                data[name]  # noqa: B018 (reading an array checks the zip's CRC)
+            return set(ARRAYS) <= set(data.files)
+    except Exception:  # noqa: BLE001 (BadZipFile, EOFError, OSError, ValueError, ...)
+        return False
+
+
 def finished(run_dir: Path) -> dict[str, dict]:
-    """Records of the finished runs in ``run_dir`` (state ``done``, both files present)."""
+    """Records of the finished runs in ``run_dir``: state ``done``, a valid JSON record and an
+    intact NPZ. Anything else (damaged, partial, foreign) is not finished and is done again."""
     out = {}
     for path in sorted((run_dir / "runs").glob("*.json")):
         try:
-            record = json.loads(path.read_text())
-        except (OSError, ValueError):
+            record = read_record(path)
+        except ValueError:
             continue
-        if record.get("state") == "done" and path.with_suffix(".npz").is_file():
+        if record["state"] == "done" and intact_arrays(path.with_suffix(".npz")):
             out[record["id"]] = record
     return out
 
 
+def damage(run_dir: Path, run_id: str) -> str | None:
+    """Why the files of run ``run_id`` are not a finished run, naming the file; None when the
+    run has no files or is finished."""
+    path = Path(run_dir) / "runs" / f"{run_id}.json"
+    if not path.is_file():
+        return None
+    try:
+        record = read_record(path)
+    except ValueError as error:
+        return str(error)
+    if record["state"] != "done":
+        return f"{path}: the run failed"
+    if not intact_arrays(path.with_suffix(".npz")):
+        return f"{path.with_suffix('.npz')}: missing, damaged or incomplete arrays"
+    return None
+
+
+def foreign(run_dir: Path, specs: list[RunSpec]) -> Path | None:
+    """The first valid run file in ``run_dir`` that is not one of ``specs`` as they are now (its
+    solver or scenario options differ), or None."""
+    wanted = {spec.id: _plain({k: getattr(spec, k) for k in SPEC_FIELDS}) for spec in specs}
+    for path in sorted((run_dir / "runs").glob("*.json")):
+        try:
+            record = read_record(path)
+        except ValueError:
+            continue  # damaged: done again
+        if wanted.get(record["id"]) != {k: record.get(k) for k in SPEC_FIELDS}:
+            return path
+    return None
+
+
 def records(run_dir: Path) -> list[dict]:
-    """Every run record in ``run_dir`` (done and failed), in file-name order."""
-    return [json.loads(p.read_text()) for p in sorted((run_dir / "runs").glob("*.json"))]
+    """Every run record in ``run_dir`` (done and failed), in file-name order; a ValueError
+    naming a damaged or foreign file."""
+    return [read_record(p) for p in sorted((Path(run_dir) / "runs").glob("*.json"))]
 
 
 def arrays_of(run_dir: Path, run_id: str) -> dict[str, np.ndarray]:
-    """The arrays of a finished run."""
-    path = run_dir / "runs" / f"{run_id}.npz"
+    """The arrays of a finished run; a ValueError naming the file if it is damaged."""
+    path = Path(run_dir) / "runs" / f"{run_id}.npz"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no arrays for run {run_id!r}")
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
+    try:
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+    except Exception as error:  # noqa: BLE001 (BadZipFile, EOFError, OSError, ...)
+        raise ValueError(f"{path}: damaged run file ({type(error).__name__}: {error}); "
+                         "`trajopt run` with its config does the run again") from None
 
 
 def versions() -> dict:
@@ -253,11 +333,14 @@ def _cpu() -> str:
 def atomic_write(path: Path, write: Callable) -> None:
     """Write ``path`` by ``write(file)`` into a temporary file, then rename it over ``path``."""
     partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(partial, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(partial, path)
+    try:
+        with open(partial, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
 
 
 def now() -> str:

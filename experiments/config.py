@@ -24,6 +24,7 @@ The bundled experiments live in ``experiments/configs/``; :func:`load` takes the
 from __future__ import annotations
 
 import hashlib
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +36,7 @@ from problems.options import make_options
 CONFIG_DIR = Path(__file__).parent / "configs"
 TOP_LEVEL = ("name", "description", "seeds", "scenarios", "solvers")
 RUNNER_OWNED = ("callback", "progress")  # solver options the runner sets itself
+LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9 ._+-]{0,63}")  # what a file name can hold anywhere
 
 
 class ConfigError(ValueError):
@@ -110,6 +112,7 @@ def load(experiment: str | Path) -> Experiment:
     for key, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
             raise fail(key, f"must be a string, got {value!r}")
+    _label(name, "name", fail)
     seeds = _seeds(data.get("seeds", [0]), "seeds", fail)
     scenarios = _table(data, "scenarios", fail)
     for scenario, options in scenarios.items():
@@ -125,6 +128,7 @@ def load(experiment: str | Path) -> Experiment:
     runs_by_solver = []
     for label, entry in _table(data, "solvers", fail).items():
         where = f"solvers.{label}"
+        _label(label, where, fail)
         if not isinstance(entry, dict):
             raise fail(where, f"must be a table with a type and options, got {entry!r}")
         options = dict(entry)
@@ -147,6 +151,14 @@ def load(experiment: str | Path) -> Experiment:
             for label, kind, options, own_seeds in runs_by_solver
             for seed in own_seeds]
     return Experiment(name, description, path, text, runs)
+
+
+def _label(value: str, where: str, fail) -> None:
+    """``value`` names files and directories: letters, digits, spaces and ``. _ + -``, no
+    ``__`` (it separates the parts of a run id)."""
+    if not LABEL.fullmatch(value) or "__" in value:
+        raise fail(where, f"{value!r} cannot name a file: use 1-64 letters, digits, spaces "
+                          "and . _ + - (starting with a letter or digit, no '__')")
 
 
 def _table(data: dict, key: str, fail) -> dict:

@@ -7,7 +7,8 @@
     trajopt animate runs/paper-quick --run ID
 
 Exit status: 0 when everything ran, 1 when some runs failed (they are recorded), 2 for bad
-input (nothing is started), 130 when interrupted (finished runs are kept; run again to resume).
+input or a run directory in use (nothing is started), 130 when interrupted by Ctrl-C and 143 by
+SIGTERM (finished runs are kept; run again to resume).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
+EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -126,9 +127,9 @@ def _run(args) -> int:
     print(f"{outcome.run_dir}: {outcome.total} runs — {outcome.done} run now, "
           f"{outcome.skipped} finished before, {len(outcome.failed)} failed")
     if outcome.interrupted:
-        print("interrupted: the finished runs are kept; run the same command again to resume",
-              file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"interrupted ({outcome.signal}): the finished runs are kept; run the same "
+              "command again to resume", file=sys.stderr)
+        return EXIT_TERMINATED if outcome.signal == "SIGTERM" else EXIT_INTERRUPTED
     if outcome.done + outcome.skipped:
         _write_outputs(outcome.run_dir, figures=not args.no_figures)
     if outcome.failed:

@@ -5,19 +5,27 @@ so a worker that dies cannot leave a corrupt file. A rerun skips finished runs a
 failed ones. On a local pool, a worker process that dies (killed, out of memory) takes only its
 unfinished runs with it: the pool is restarted and they are submitted again, up to
 ``MAX_RESTARTS`` times in one sweep.
+
+A sweep holds an exclusive lock on its run directory (``.lock``, ``flock``), so a second sweep on
+it stops before any work. Workers die with the sweep (a parent-death signal, on Linux), and a
+SIGTERM stops the sweep as Ctrl-C does: finished runs are kept and the session is recorded.
 """
 
 from __future__ import annotations
 
+import ctypes
+import fcntl
 import importlib.util
 import json
 import multiprocessing
 import os
 import signal
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +35,11 @@ from experiments import runs
 from experiments.config import ConfigError, Experiment, RunSpec
 
 MAX_RESTARTS = 3
+PR_SET_PDEATHSIG = 1  # prctl option of Linux: a signal for the process when its parent dies
+
+
+class Terminated(KeyboardInterrupt):
+    """A SIGTERM, raised in the sweep's main thread so that it stops like Ctrl-C."""
 
 
 @dataclass
@@ -39,31 +52,92 @@ class Outcome:
     done: int = 0
     failed: list[str] = field(default_factory=list)
     interrupted: bool = False
+    signal: str | None = None  # "SIGINT" or "SIGTERM" when interrupted
 
 
 def open_run_dir(experiment: Experiment, out: Path) -> Path:
     """``out/<experiment name>``, created with its manifest and config on first use.
 
     A directory that holds the results of a different config raises a :class:`ConfigError`
-    (results of two configs are never mixed).
+    (results of two configs are never mixed): its manifest names another config, or, without a
+    manifest, its ``config.toml`` differs or a run file is not a run of this config. Call it
+    under :func:`locked`: it removes the temporary files of interrupted writes.
     """
-    run_dir = Path(out) / experiment.name
+    run_dir = make_dir(out, experiment.name)
     manifest = run_dir / "manifest.json"
     if manifest.is_file():
-        digest = json.loads(manifest.read_text()).get("config_digest")
-        if digest != experiment.digest:
+        if runs.read_json(manifest).get("config_digest") != experiment.digest:
             raise ConfigError(f"{run_dir}: holds the runs of a different version of "
                               f"{experiment.path.name}; pass another --out or remove it")
     else:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        (run_dir / "config.toml").write_text(experiment.text)
-        runs.write_json(run_dir / "manifest.json", {
+        config = run_dir / "config.toml"
+        if config.is_file() and config.read_text() != experiment.text:
+            raise ConfigError(f"{run_dir}: has no manifest and its config.toml differs from "
+                              f"{experiment.path.name}; pass another --out or remove it")
+        stray = runs.foreign(run_dir, experiment.runs)
+        if stray is not None:
+            raise ConfigError(f"{stray}: not a run of {experiment.path.name} as it is now, and "
+                              f"{run_dir} has no manifest; pass another --out or remove it")
+        config.write_text(experiment.text)
+        runs.write_json(manifest, {
             "experiment": experiment.name, "description": experiment.description,
             "config_digest": experiment.digest, "runs": len(experiment.runs),
             "created": runs.now(), "versions": runs.versions(), "sessions": []})
-    for stale in (run_dir / "runs").glob(".*.tmp"):
+    for stale in [*(run_dir / "runs").glob(".*.tmp"), *run_dir.glob(".*.tmp")]:
         stale.unlink(missing_ok=True)
     return run_dir
+
+
+def make_dir(out: Path, name: str) -> Path:
+    """``out/name``, created; a ValueError naming ``out`` when that is impossible."""
+    run_dir = Path(out) / name
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        probe = run_dir / f".write-test.{os.getpid()}.tmp"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as error:
+        raise ValueError(f"--out {out}: cannot write the run directory {run_dir}: "
+                         f"{error.strerror or error}") from None
+    return run_dir
+
+
+@contextmanager
+def locked(run_dir: Path) -> Iterator[None]:
+    """Hold the exclusive lock of ``run_dir``; a ValueError if another sweep holds it."""
+    handle = open(run_dir / ".lock", "a+")  # held for the whole sweep
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "?"
+            raise ValueError(f"{run_dir}: another `trajopt run` (pid {holder}) is writing to "
+                             "this run directory; wait for it or pass another --out") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        yield
+    finally:
+        handle.close()  # releases the lock
+
+
+@contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """Turn a SIGTERM into :class:`Terminated` while the sweep runs (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
@@ -80,6 +154,13 @@ def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
         raise ValueError(f"jobs must be >= 1, got {jobs!r}")
     if scheduler is not None and importlib.util.find_spec("distributed") is None:
         raise ImportError('a scheduler needs Dask: pip install -e ".[dask]"')
+    run_dir = make_dir(out, experiment.name)
+    with locked(run_dir), _sigterm_interrupts():
+        return _sweep(experiment, out, jobs, scheduler, progress)
+
+
+def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
+           progress: bool) -> Outcome:
     run_dir = open_run_dir(experiment, out)
     done = runs.finished(run_dir)
     pending = [spec for spec in experiment.runs if spec.id not in done]
@@ -107,13 +188,14 @@ def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
                 _on_dask(scheduler, pending, experiment.name, threads, keep, progress)
             else:
                 _on_processes(jobs, pending, experiment.name, threads, keep, progress)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         outcome.interrupted = True
+        outcome.signal = "SIGTERM" if isinstance(stop, Terminated) else "SIGINT"
     finally:
         bar.close()
         session.update(finished=runs.now(), done=outcome.done, failed=len(outcome.failed),
-                       interrupted=outcome.interrupted)
-        manifest = json.loads((run_dir / "manifest.json").read_text())
+                       interrupted=outcome.interrupted, signal=outcome.signal)
+        manifest = runs.read_json(run_dir / "manifest.json")
         manifest["sessions"].append(session)
         runs.write_json(run_dir / "manifest.json", manifest)
     return outcome
@@ -141,7 +223,7 @@ def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,
     restarts = 0
     while todo:
         pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context,
-                                   initializer=_ignore_interrupts)
+                                   initializer=_worker_start, initargs=(os.getpid(),))
         try:
             builds = [pool.submit(runs.prepare, *p, threads)
                       for p in _preparations(list(todo.values()))]
@@ -168,9 +250,15 @@ def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,
             pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the parent, which stops them; no tracebacks from each one."""
+def _worker_start(parent: int) -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (no tracebacks from each one), and
+    die with the parent: Linux sends them SIGKILL when it exits, however it ends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
@@ -197,8 +285,10 @@ def _on_dask(address: str, pending: list[RunSpec], name: str, threads: int, keep
                 except Exception as error:  # noqa: BLE001 (e.g. KilledWorker: record, go on)
                     spec = futures[future]
                     record = {"id": spec.id, "experiment": name, "scenario": spec.scenario,
-                              "solver": spec.solver, "seed": spec.seed, "state": "failed",
-                              "error": f"{type(error).__name__}: {error}"}
+                              "scenario_options": spec.scenario_options, "solver": spec.solver,
+                              "solver_type": spec.solver_type,
+                              "solver_options": spec.solver_options, "seed": spec.seed,
+                              "state": "failed", "error": f"{type(error).__name__}: {error}"}
                     arrays = {}
                 keep(record, arrays)
         except BaseException:

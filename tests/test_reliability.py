@@ -3,13 +3,19 @@ and nothing finished is lost."""
 
 from __future__ import annotations
 
+import ctypes.util
 import os
+import shutil
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
+
+from experiments import runs, sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -68,8 +74,6 @@ def test_damaged_cached_library_is_rebuilt(tmp_path, damage):
 
 
 def _libm() -> bytes:
-    import ctypes.util
-
     name = ctypes.util.find_library("m")
     for folder in ("/lib/x86_64-linux-gnu", "/usr/lib/x86_64-linux-gnu", "/lib64", "/usr/lib"):
         path = Path(folder) / (name or "libm.so.6")
@@ -108,3 +112,252 @@ def test_unwritable_cache_falls_back_to_the_virtual_machine(tmp_path, kind):
         if kind == "read-only":
             (tmp_path / "codegen").chmod(0o755)
     assert "virtual machine" in warned
+
+
+def test_interrupted_build_leaves_no_temporary_file(tmp_path):
+    (tmp_path / "codegen").mkdir()
+    stale = tmp_path / "codegen" / "reliability_probe_0123.999999999.tmp"  # no such process
+    stale.write_bytes(b"partial")
+    _check(_probe(tmp_path), external=True)
+    assert not stale.exists()
+
+
+# -- sweeps: faults, locks, damaged files ---------------------------------------------------------
+
+
+def write(tmp_path: Path, text: str, name: str = "exp.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def trajopt(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    """The command line in a fresh interpreter, as a user runs it."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, env=env, timeout=600, **kwargs)
+
+
+def planar(seeds: int = 3, iterations: int = 10, name: str = "planar") -> str:
+    return (f'name = "{name}"\nseeds = {seeds}\n[scenarios.planar_reach]\n'
+            f'[solvers.PSO]\ntype = "ConstrainedPSO"\nmax_iterations = {iterations}\n')
+
+
+@pytest.fixture(scope="module")
+def finished_dir(tmp_path_factory) -> Path:
+    """A run directory of three finished planar runs (no figures)."""
+    tmp = tmp_path_factory.mktemp("finished")
+    done = trajopt("run", str(write(tmp, planar())), "--out", str(tmp / "out"), "--jobs", "1",
+                   "--quiet", "--no-figures")
+    assert done.returncode == 0, done.stderr
+    return tmp / "out" / "planar"
+
+
+@pytest.fixture
+def copy_dir(finished_dir, tmp_path) -> Path:
+    """A fresh copy of :func:`finished_dir` (as ``out/planar``) with its config at
+    ``exp.toml``."""
+    shutil.copytree(finished_dir, tmp_path / "out" / "planar")
+    write(tmp_path, planar())
+    return tmp_path / "out" / "planar"
+
+
+def rerun(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
+    tmp = run_dir.parent.parent
+    return trajopt("run", str(tmp / "exp.toml"), "--out", str(tmp / "out"), "--jobs", "1",
+                   "--quiet", *extra)
+
+
+RUN = "planar_reach__PSO__seed1"
+
+
+def test_truncated_arrays_are_redone_and_figures_work_again(copy_dir):
+    npz = copy_dir / "runs" / f"{RUN}.npz"
+    npz.write_bytes(npz.read_bytes()[:300])
+    assert RUN not in runs.finished(copy_dir)
+    figures = trajopt("figures", str(copy_dir), "--run", RUN)
+    assert figures.returncode == 2 and str(npz) in figures.stderr, figures.stderr
+    done = rerun(copy_dir, "--no-figures")
+    assert done.returncode == 0, done.stderr
+    assert "1 run now, 2 finished before" in done.stdout
+    assert runs.arrays_of(copy_dir, RUN)["theta"].shape[1] == 2
+    assert trajopt("animate", str(copy_dir), "--run", RUN).returncode == 0
+
+
+@pytest.mark.parametrize("damage", ["truncated", "another shape", "another id"])
+def test_damaged_run_json_is_named_by_table_and_redone_by_run(copy_dir, damage):
+    path = copy_dir / "runs" / f"{RUN}.json"
+    text = path.read_text()
+    path.write_text({"truncated": text[: len(text) // 2], "another shape": "[1, 2, 3]",
+                     "another id": text.replace(f'"{RUN}"', '"other"')}[damage])
+    table = trajopt("table", str(copy_dir))
+    assert table.returncode == 2 and str(path) in table.stderr, table.stderr
+    assert "Traceback" not in table.stderr
+    done = rerun(copy_dir, "--no-figures")
+    assert done.returncode == 0, done.stderr
+    assert "1 run now, 2 finished before" in done.stdout
+    assert len(runs.finished(copy_dir)) == 3
+
+
+def test_stray_file_of_another_shape_is_named(copy_dir):
+    stray = copy_dir / "runs" / "notes.json"
+    stray.write_text('{"comment": "kept here by hand"}')
+    table = trajopt("table", str(copy_dir))
+    assert table.returncode == 2 and str(stray) in table.stderr, table.stderr
+
+
+def test_damaged_manifest_is_named_before_any_work(copy_dir):
+    manifest = copy_dir / "manifest.json"
+    manifest.write_text(manifest.read_text()[:40])
+    before = {p.name: p.stat().st_mtime_ns for p in (copy_dir / "runs").iterdir()}
+    done = rerun(copy_dir, "--no-figures")
+    assert done.returncode == 2 and str(manifest) in done.stderr, done.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in (copy_dir / "runs").iterdir()} == before
+
+
+def test_deleted_manifest_adopts_runs_of_the_same_config_only(copy_dir):
+    (copy_dir / "manifest.json").unlink()
+    (copy_dir / "config.toml").unlink()
+    config = copy_dir.parent.parent / "exp.toml"
+    config.write_text(planar(iterations=11))  # a changed config: 11 iterations, not 10
+    before = {p.name: p.stat().st_mtime_ns for p in (copy_dir / "runs").iterdir()}
+    changed = rerun(copy_dir, "--no-figures")
+    assert changed.returncode == 2, changed.stderr
+    assert "not a run of" in changed.stderr and "planar_reach__PSO__seed0.json" in changed.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in (copy_dir / "runs").iterdir()} == before
+    config.write_text(planar())  # the config of the runs: they are adopted, nothing is redone
+    same = rerun(copy_dir, "--no-figures")
+    assert same.returncode == 0, same.stderr
+    assert "0 run now, 3 finished before" in same.stdout
+    assert (copy_dir / "manifest.json").is_file()
+
+
+def test_second_sweep_on_a_locked_run_directory_exits_before_any_work(copy_dir):
+    inflight = copy_dir / "runs" / ".planar_reach__PSO__seed9.json.4242.tmp"
+    with sweep.locked(copy_dir):
+        inflight.write_text("being written by the first sweep")
+        second = rerun(copy_dir, "--no-figures")
+        assert second.returncode == 2, second.stderr
+        assert "another `trajopt run`" in second.stderr and str(os.getpid()) in second.stderr
+        assert inflight.exists()  # the first sweep's file was not touched
+    inflight.unlink()
+    assert rerun(copy_dir, "--no-figures").returncode == 0  # the lock is released
+
+
+@pytest.mark.parametrize(("line", "field"), [
+    ('[solvers."P/S O"]\ntype = "ConstrainedPSO"\n', "solvers.P/S O"),
+    ('[solvers."a__b"]\ntype = "ConstrainedPSO"\n', "solvers.a__b"),
+    ('[solvers.I]\ntype = "Ipopt"\nipopt_options = { not_an_option = 3 }\n', "not_an_option"),
+    ('[solvers.I]\ntype = "Ipopt"\nipopt_options = { mu_strategy = "bogus" }\n', "mu_strategy"),
+    ('[solvers.P]\ntype = "ConstrainedPSO"\nmutation = "False"\n', "mutation"),
+    ('[solvers.P]\ntype = "ConstrainedPSO"\nmax_evaluations = 10\n', "max_evaluations"),
+])
+def test_bad_labels_and_solver_options_exit_2_before_any_work(tmp_path, line, field):
+    path = write(tmp_path, "seeds = 1\n[scenarios.planar_reach]\n" + line)
+    done = trajopt("run", str(path), "--out", str(tmp_path / "out"), "--quiet")
+    assert done.returncode == 2, done.stderr
+    assert field in done.stderr and "exp.toml" in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_config_name_cannot_leave_the_output_directory(tmp_path):
+    (tmp_path / "sub").mkdir()
+    path = write(tmp_path, 'name = "../escape"\n' + planar().split("\n", 1)[1])
+    done = trajopt("run", str(path), "--out", str(tmp_path / "sub" / "out"), "--quiet")
+    assert done.returncode == 2 and "name" in done.stderr, done.stderr
+    assert not (tmp_path / "sub" / "escape").exists()
+
+
+@pytest.mark.parametrize("kind", ["a file", "inside a file"])
+def test_unusable_out_is_named_before_any_work(tmp_path, kind):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("")
+    out = blocker if kind == "a file" else blocker / "deeper"
+    done = trajopt("run", str(write(tmp_path, planar())), "--out", str(out), "--quiet")
+    assert done.returncode == 2, done.stderr
+    assert f"--out {out}" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_atomic_write_leaves_no_temporary_file_when_writing_fails(tmp_path):
+    def fail(f):
+        f.write(b"half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        runs.atomic_write(tmp_path / "x.json", fail)
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- the sweep killed: SIGTERM and SIGKILL ------------------------------------------------------
+
+SLOW = planar(seeds=16, iterations=300, name="slow")  # about a second per run
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (workers, the resource tracker), from /proc."""
+    found, todo = [], [pid]
+    while todo:
+        parent = todo.pop()
+        for task in Path(f"/proc/{parent}/task").glob("*"):
+            try:
+                children = [int(c) for c in (task / "children").read_text().split()]
+            except OSError:
+                continue
+            found += children
+            todo += children
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+def _snapshot(run_dir: Path) -> dict[str, tuple[int, str]]:
+    """Finished runs: file modification time and start time of the run."""
+    return {i: ((run_dir / "runs" / f"{i}.json").stat().st_mtime_ns, r["started"])
+            for i, r in runs.finished(run_dir).items()}
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_killed_sweep_leaves_no_worker_and_loses_no_run(tmp_path, sig):
+    path, out = write(tmp_path, SLOW), tmp_path / "out"
+    run_dir = out / "slow"
+    with open(tmp_path / "log", "w") as log:  # not a pipe: a surviving worker would hold it
+        process = subprocess.Popen(
+            [sys.executable, "-m", "experiments.cli", "run", str(path), "--out", str(out),
+             "--jobs", "2", "--no-figures", "--quiet"], cwd=ROOT, stdout=log, stderr=log,
+            env={**os.environ, "PYTHONPATH": str(ROOT)})
+        end = time.monotonic() + 300
+        while len(list((run_dir / "runs").glob("*.json"))) < 2:
+            assert process.poll() is None, (tmp_path / "log").read_text()
+            assert time.monotonic() < end, "the sweep made no progress"
+            time.sleep(0.05)
+        workers = _descendants(process.pid)
+        before = _snapshot(run_dir)
+        process.send_signal(sig)
+        status = process.wait(timeout=60)
+    assert workers and 2 <= len(before) < 16
+    end = time.monotonic() + 15
+    while any(_alive(pid) for pid in workers) and time.monotonic() < end:
+        time.sleep(0.1)
+    assert not [pid for pid in workers if _alive(pid)], "workers outlived the sweep by 15 s"
+    if sig == signal.SIGTERM:
+        assert status == 143, (tmp_path / "log").read_text()
+        session = runs.read_json(run_dir / "manifest.json")["sessions"][-1]
+        assert session["interrupted"] is True and session["signal"] == "SIGTERM"
+    else:
+        assert status == -signal.SIGKILL
+    after = _snapshot(run_dir)
+    assert {k: after[k] for k in before} == before  # no finished run lost or redone
+    again = trajopt("run", str(path), "--out", str(out), "--jobs", "2", "--no-figures",
+                    "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert f"{len(after)} finished before" in again.stdout
+    final = _snapshot(run_dir)
+    assert len(final) == 16 and {k: final[k] for k in after} == after
+    assert not list((run_dir / "runs").glob(".*.tmp"))

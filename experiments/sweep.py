@@ -20,6 +20,7 @@ import json
 import multiprocessing
 import os
 import signal
+import socket
 import sys
 import threading
 from collections.abc import Callable, Iterator
@@ -28,6 +29,7 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from tqdm.auto import tqdm
 
@@ -123,6 +125,23 @@ def locked(run_dir: Path) -> Iterator[None]:
         handle.close()  # releases the lock
 
 
+def check_scheduler(address: str, timeout: float = 5.0) -> None:
+    """A ValueError naming ``--scheduler`` unless a TCP connection to ``address`` opens
+    (Dask itself retries a dead address for 30 s, then prints a traceback)."""
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if parts.scheme not in ("tcp", "tls") or not host or port is None:
+        raise ValueError(f"--scheduler {address!r}: expected tcp://host:port")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as error:
+        raise ValueError(f"--scheduler {address}: no scheduler answers there "
+                         f"({error.strerror or error})") from None
+
+
 @contextmanager
 def _sigterm_interrupts() -> Iterator[None]:
     """Turn a SIGTERM into :class:`Terminated` while the sweep runs (main thread only)."""
@@ -154,6 +173,8 @@ def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
         raise ValueError(f"jobs must be >= 1, got {jobs!r}")
     if scheduler is not None and importlib.util.find_spec("distributed") is None:
         raise ImportError('a scheduler needs Dask: pip install -e ".[dask]"')
+    if scheduler is not None:
+        check_scheduler(scheduler)
     run_dir = make_dir(out, experiment.name)
     with locked(run_dir), _sigterm_interrupts():
         return _sweep(experiment, out, jobs, scheduler, progress)

@@ -7,6 +7,7 @@ import ctypes.util
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
@@ -361,3 +362,16 @@ def test_killed_sweep_leaves_no_worker_and_loses_no_run(tmp_path, sig):
     final = _snapshot(run_dir)
     assert len(final) == 16 and {k: final[k] for k in after} == after
     assert not list((run_dir / "runs").glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:{port}", "tcp://nowhere", "ucx:/x"])
+def test_dead_or_malformed_scheduler_is_named_before_any_work(tmp_path, address):
+    with socket.socket() as probe:  # a port that nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    address = address.format(port=port)
+    done = trajopt("run", str(write(tmp_path, planar())), "--out", str(tmp_path / "out"),
+                   "--scheduler", address, "--quiet")
+    assert done.returncode == 2, done.stderr
+    assert f"--scheduler {address}" in done.stderr.replace("'", "")
+    assert "Traceback" not in done.stderr and not (tmp_path / "out").exists()

@@ -75,8 +75,8 @@ class Problem:
             outside = (x < self.lower) | (x > self.upper)
             if outside.any():
                 i = int(np.argmax(outside))
-                raise ValueError(f"{field}[{i}] = {x[i]!r} is outside the box "
-                                 f"[{self.lower[i]!r}, {self.upper[i]!r}]")
+                raise ValueError(f"{field}[{i}] = {float(x[i])!r} is outside the box "
+                                 f"[{float(self.lower[i])!r}, {float(self.upper[i])!r}]")
         return x
 
     def __repr__(self) -> str:

@@ -55,7 +55,8 @@ def test_metrics_and_rollout_reject_a_point_outside_the_box():
     assert problem.metrics(x)["tf"] == pytest.approx(x[-1])
     x[-1] = 1000.0  # t_f far beyond its upper bound of 200 s
     for call in (problem.metrics, problem.rollout):
-        with pytest.raises(ValueError, match=r"x\[4\] = 1000.0 is outside the box"):
+        with pytest.raises(ValueError,
+                           match=r"x\[4\] = 1000.0 is outside the box \[10.0, 200.0\]"):
             call(x)
 
 

@@ -132,11 +132,14 @@ def write(tmp_path: Path, text: str, name: str = "exp.toml") -> Path:
     return path
 
 
-def trajopt(*args: str, **kwargs) -> subprocess.CompletedProcess:
-    """The command line in a fresh interpreter, as a user runs it."""
+def trajopt(*args: str, cache: Path | None = None) -> subprocess.CompletedProcess:
+    """The command line in a fresh interpreter, as a user runs it (with its own kernel cache
+    when ``cache`` is given)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    if cache is not None:
+        env["TRAJOPT_CACHE"] = str(cache)
     return subprocess.run([sys.executable, "-m", "experiments.cli", *args], cwd=ROOT,
-                          capture_output=True, text=True, env=env, timeout=600, **kwargs)
+                          capture_output=True, text=True, env=env, timeout=600)
 
 
 def planar(seeds: int = 3, iterations: int = 10, name: str = "planar") -> str:
@@ -167,6 +170,24 @@ def rerun(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
     tmp = run_dir.parent.parent
     return trajopt("run", str(tmp / "exp.toml"), "--out", str(tmp / "out"), "--jobs", "1",
                    "--quiet", *extra)
+
+
+def test_sweep_with_a_truncated_scenario_kernel_rebuilds_it_and_completes(tmp_path):
+    cache = tmp_path / "cache"
+    path = write(tmp_path, planar(seeds=2))
+    first = trajopt("run", str(path), "--out", str(tmp_path / "a"), "--jobs", "2", "--quiet",
+                    "--no-figures", cache=cache)
+    assert first.returncode == 0, first.stderr
+    (lib,) = (cache / "codegen").glob("evaluate_planar_reach_*.so")
+    size = lib.stat().st_size
+    lib.write_bytes(lib.read_bytes()[:5000])  # as `head -c 5000` over itself
+    again = trajopt("run", str(path), "--out", str(tmp_path / "b"), "--jobs", "2", "--quiet",
+                    "--no-figures", cache=cache)
+    assert again.returncode == 0, again.stderr
+    assert "2 run now, 0 finished before, 0 failed" in again.stdout
+    assert lib.stat().st_size == size
+    a, b = (runs.finished(tmp_path / d / "planar") for d in ("a", "b"))
+    assert {k: r["metrics"] for k, r in a.items()} == {k: r["metrics"] for k, r in b.items()}
 
 
 RUN = "planar_reach__PSO__seed1"

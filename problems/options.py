@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields
 
 DEG = math.pi / 180.0
@@ -22,9 +23,11 @@ def _choice(name: str, value, valid: tuple[str, ...]) -> None:
         raise ValueError(f"option {name} must be one of {list(valid)}, got {value!r}")
 
 
-def _integer(name: str, value, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ValueError(f"option {name} must be an integer >= {minimum}, got {value!r}")
+def _integer(name: str, value, minimum: int, maximum: int | None = None) -> None:
+    ok = isinstance(value, int) and not isinstance(value, bool) and minimum <= value
+    if not ok or (maximum is not None and value > maximum):
+        span = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise ValueError(f"option {name} must be an integer {span}, got {value!r}")
 
 
 def _positive(name: str, value, allow_zero: bool = False) -> None:
@@ -107,15 +110,18 @@ class TranscriptionOptions:
     check_times: int = 21
 
     def __post_init__(self) -> None:
-        _integer("degree", self.degree, 5)
-        _integer("steps", self.steps, 1)
-        _integer("check_times", self.check_times, 2)
+        _integer("degree", self.degree, 5, 30)
+        _integer("steps", self.steps, 1, 2000)
+        _integer("check_times", self.check_times, 2, 1000)
         _choice("tf_mode", self.tf_mode, ("rule", "fixed", "variable"))
         _positive("t_min", self.t_min)
         if self.tf is not None:
             _positive("tf", self.tf)
         if self.tf_mode == "fixed" and self.tf is None:
             raise ValueError("option tf is required when tf_mode is 'fixed'")
+        if self.tf_mode != "fixed" and self.tf is not None:
+            raise ValueError(f"option tf is used only when tf_mode is 'fixed', got "
+                             f"tf={self.tf!r} with tf_mode={self.tf_mode!r}")
         lo, hi = _pair("tf_bounds", self.tf_bounds)
         if not 0 < lo < hi:
             raise ValueError(f"option tf_bounds must satisfy 0 < lower < upper, got "
@@ -171,6 +177,9 @@ def make_options(defaults: dict, user: dict) -> Options:
     if unknown:
         raise ValueError(f"unknown option(s) {unknown}; valid options: {list(NAMES)}")
     merged = {**defaults, **user}
+    for name, value in merged.items():  # numpy integers (np.int64(20)) count as integers
+        if isinstance(value, numbers.Integral) and not isinstance(value, bool | int):
+            merged[name] = int(value)
     return Options(**{group: cls(**{f.name: merged[f.name] for f in fields(cls)
                                     if f.name in merged})
                       for group, cls in GROUPS.items()})

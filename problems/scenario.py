@@ -82,13 +82,13 @@ class ScenarioProblem(Problem):
 
     def execution_time(self, x: np.ndarray) -> float:
         """t_f of x, s."""
-        return float(self.bezier.execution_time(self.check_batch(x, "x"))[0])
+        return float(self.bezier.execution_time(self.check_point(x, "x")[None, :])[0])
 
     # -- a solution: motion, analysis -----------------------------------------------------------
 
     def rollout(self, x: np.ndarray) -> Trajectory:
         """The planned motion of x on the N+1 rollout nodes, with ``d_min`` per node."""
-        return self._motion(self.check_batch(x, "x")[0])[0]
+        return self._motion(self.check_point(x, "x", in_box=True))[0]
 
     def _motion(self, x: np.ndarray) -> tuple[Trajectory, np.ndarray | None]:
         p = self.bezier.control_points(x)
@@ -114,13 +114,19 @@ class ScenarioProblem(Problem):
         ``e_v``, ``phi_int`` (rad²), ``phi_f``, ``phi_max`` (rad), ``d_min`` (m, NaN without
         collision checks), ``tf`` (s), ``effort`` (rad²/s³), ``torque_max`` (N·m, by Pinocchio's
         inverse dynamics along the rollout; skipped with ``torques=False``) and ``success``.
+        x must be one point in the box [lower, upper] (else a ValueError: outside it, t_f or
+        the joint positions leave their bounds and the plan is not defined).
         """
         return self.analyse(x, motion=torques).metrics
 
+    def succeeded(self, x: np.ndarray) -> bool:
+        """SPEC §4 success of x (``metrics(x)["success"]``): what solvers report as success."""
+        return self.metrics(x, torques=False)["success"]
+
     def analyse(self, x: np.ndarray, motion: bool = True) -> Analysis:
         """The metrics of x and, with ``motion``, its trajectory, clearances at every node and
-        joint torques (one rollout, one inverse-dynamics pass)."""
-        x = self.check_batch(x, "x")
+        joint torques (one rollout, one inverse-dynamics pass); x as for :meth:`metrics`."""
+        x = self.check_point(x, "x", in_box=True)[None, :]
         F, G, T = self._evaluate_all(x)
         out = task_metrics(self.term_names, [a.name for a in self.robot.arms],
                            self.scenario.objective, F[0], G[0], T[0])

@@ -69,7 +69,7 @@ def test_a_bundled_scenario_is_a_definition_too(rng):
     ({"capsule_links": (3, 9)}, r"capsule_links must be distinct link numbers in 1..7"),
     ({"base_box": (0.4, 0.4)}, r"base_box must be None or 3 positive half extents"),
     ({"robot": "panda_pair"}, r"robot must be a trajopt.robot.Robot"),
-    ({"degree": 3}, r"option degree must be an integer >= 5"),
+    ({"degree": 3}, r"option degree must be an integer in \[5, 30\]"),
 ])
 def test_bad_definitions_name_the_field(change, message):
     args = {"robot": pair(), "theta0": np.concatenate([READY, READY]), "targets": STAR,

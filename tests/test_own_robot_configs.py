@@ -77,7 +77,7 @@ def test_a_defined_scenario_runs_tabulates_and_draws(tmp_path):
      r"theta0\[1\] = 9.0 rad is outside the limits .* joint 'a_joint2'"),
     (('theta0 = [0.5235988, 1.0471976]\n', ''), r"needs \['theta0'\]"),
     (('capsule_links = []', 'capsule_links = [7]'), "capsule_links must be distinct"),
-    (('degree = 6', 'degree = 4'), "option degree must be an integer >= 5"),
+    (('degree = 6', 'degree = 4'), r"option degree must be an integer in \[5, 30\]"),
 ])
 def test_bad_definitions_name_the_file_and_field(tmp_path, change, field):
     text = OWN.replace(*change)

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from trajopt import urdf as urdf_text
+
 
 @dataclass(frozen=True)
 class Base:
@@ -110,8 +112,8 @@ def _arm_elements(base_link: str, mount: Mount) -> list[ET.Element]:
             raise ValueError(f"Mount {mount.prefix!r}: {field} must be 3 finite numbers, "
                              f"got {values!r}")
     try:
-        root = ET.parse(src).getroot()
-    except (OSError, ET.ParseError) as exc:
+        root = urdf_text.read(src)
+    except OSError as exc:
         raise ValueError(f"{src}: cannot be read as URDF: {exc}") from exc
     links = [e for e in root if e.tag == "link"]
     joints = [e for e in root if e.tag == "joint"]

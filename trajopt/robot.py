@@ -9,13 +9,14 @@ that θ holds one angle per moving joint.
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
+from trajopt import urdf as urdf_text
 
 REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
@@ -80,7 +81,7 @@ class Robot:
                 and 0 < continuous_range):
             raise ValueError(f"continuous_range must be a positive finite number (rad), got "
                              f"{continuous_range!r}")
-        xml = continuous_as_revolute(self.urdf, float(continuous_range))
+        xml = urdf_text.continuous_as_revolute(urdf_text.read(self.urdf), float(continuous_range))
         try:
             model = pin.buildModelFromXML(xml, pin.JointModelFreeFlyer())
         except (RuntimeError, ValueError) as exc:
@@ -202,24 +203,3 @@ class Robot:
         return (f"Robot({self.name!r}, n_joints={self.n_joints}, "
                 f"arms={[a.name for a in self.arms]})")
 
-
-def continuous_as_revolute(urdf: Path, limit: float) -> str:
-    """The URDF text of ``urdf`` with every continuous joint made revolute in [−limit, limit].
-
-    Pinocchio models a continuous joint with two configuration entries (cos θ, sin θ); as a
-    revolute joint it has one, θ, like every other joint of the planner.
-    """
-    try:
-        tree = ET.parse(urdf)
-    except ET.ParseError as exc:
-        raise ValueError(f"{urdf}: cannot be parsed as URDF: {exc}") from exc
-    for joint in tree.getroot().iter("joint"):
-        if joint.get("type") != "continuous":
-            continue
-        joint.set("type", "revolute")
-        lim = joint.find("limit")
-        if lim is None:
-            lim = ET.SubElement(joint, "limit", effort="0")
-        lim.set("lower", repr(-limit))
-        lim.set("upper", repr(limit))
-    return ET.tostring(tree.getroot(), encoding="unicode")

@@ -1,11 +1,15 @@
-"""Problem evaluation throughput on ``dual_arm_reach``: compiled + threads, VM, Pinocchio loop.
+"""Problem evaluation throughput and accuracy on ``dual_arm_reach``: compiled, VM, Pinocchio loop.
 
-All three evaluate the same batch of 40 points in one process: the attitude rollout (RK4, the
-problem's N), the final end-effector poses and the capsule clearances at the check times. The
-compiled and VM paths are ``Problem.evaluate``; the baseline is a Python loop over Pinocchio (twists
-from its centroidal map, poses from its forward kinematics, clearances from coal). Their results
-are checked equal first. Prints rollouts/s for each and ends with ``speedup: <n>x`` (compiled
-against the Pinocchio loop).
+All paths evaluate the same batch of 40 points in one process: the attitude rollout (6th-order
+Magnus, the problem's N steps), the final end-effector poses and the capsule clearances at the
+check times. The compiled (with the default fast flags and with portable ``-O2``) and VM paths are
+``Problem.evaluate``; the baseline is a Python loop over Pinocchio doing the same work with the
+same integrator (twists from its centroidal map, poses from its forward kinematics, clearances
+from coal). Their results are checked equal first. Prints rollouts/s for each, the ratio of the
+compiled path to the loop, then the accuracy of the default options on the batch's first points:
+the final base attitude against a converged reference (the same scheme at 400 steps) and an
+independent solve_ivp replay (Pinocchio's twists, rtol 1e-12), and the relative error of Φ_int
+against the 400-step reference. Ends with ``speedup: <n>x``.
 
     python -m experiments.bench_problems [--batch 40] [--seconds 3]
 """
@@ -21,6 +25,11 @@ import problems
 from experiments.bench_rollout import cpu_name, rate, report
 from problems.scenario import BASE_HALF, CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
+from trajopt.batch import BatchedFunction
+from trajopt.codegen import PORTABLE_FLAGS, compile_function
+from trajopt.rollout import Rollout
+
+REFERENCE_STEPS = 400  # converged: the Magnus error falls as N⁻⁶ (below 1e-14 rad here)
 
 
 def pinocchio_evaluation(p: problems.ScenarioProblem, geom, x: np.ndarray) -> dict:
@@ -39,14 +48,45 @@ def pinocchio_evaluation(p: problems.ScenarioProblem, geom, x: np.ndarray) -> di
             "d_min": d_min}
 
 
+def rotation_angle(q1: np.ndarray, q2: np.ndarray) -> float:
+    """Angle (rad) of the rotation between two unit quaternions."""
+    rel = ref.quat_multiply(q1 * [1, -1, -1, -1], q2)
+    return 2.0 * float(np.arctan2(np.linalg.norm(rel[1:]), abs(rel[0])))
+
+
+def accuracy(p: problems.ScenarioProblem, X: np.ndarray) -> dict[str, float]:
+    """Largest errors of ``p``'s options over the points X: final base attitude (rad) against
+    the scheme at REFERENCE_STEPS and against solve_ivp, and Φ_int relative to REFERENCE_STEPS."""
+    fine = Rollout(p.model, p.options.degree, REFERENCE_STEPS)
+    converged = problems.get(p.scenario.name, steps=REFERENCE_STEPS, compiled=False)
+    phi = p.term_names.index("phi_int")
+    out = {"converged": 0.0, "solve_ivp": 0.0, "phi_int": 0.0}
+    for x in X:
+        cp = p.bezier.control_points(x)
+        tf = p.execution_time(x)
+        final = p.rollout(x).base_quat[-1]
+        reference = np.array(fine.function(cp)[2][:, -1]).ravel()
+        exact = ref.replay_kinematics(p.robot, p.bezier.motion(cp, tf), tf, rtol=1e-12,
+                                      atol=1e-14)
+        phi_ref = converged._evaluate_all(x[None])[2][0, phi]
+        out["converged"] = max(out["converged"], rotation_angle(final, reference))
+        out["solve_ivp"] = max(out["solve_ivp"], rotation_angle(final, exact))
+        out["phi_int"] = max(out["phi_int"],
+                             abs(p._evaluate_all(x[None])[2][0, phi] / phi_ref - 1))
+    return out
+
+
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="points per evaluate call")
     parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement, s")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--accuracy-points", type=int, default=5,
+                        help="points of the batch whose accuracy is checked")
     args = parser.parse_args(argv)
-    if args.batch < 1 or args.seconds <= 0:
-        parser.error("--batch must be >= 1 and --seconds > 0")
+    if args.batch < 1 or args.seconds <= 0 or not 1 <= args.accuracy_points <= args.batch:
+        parser.error("--batch must be >= 1, --seconds > 0 and 1 <= --accuracy-points <= "
+                     "--batch")
 
     fast = problems.get("dual_arm_reach")
     vm = problems.get("dual_arm_reach", compiled=False)
@@ -57,8 +97,9 @@ def main(argv: list[str] | None = None) -> float:
                 fast.lower, fast.upper)
     geom = ref.capsule_geometry(fast.robot, fast.scenario.capsule_links, CAPSULE_RADIUS,
                                 BASE_HALF)
-    print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs; dual_arm_reach: {fast.n_var} "
-          f"variables, {fast.n_con} constraints, N = {fast.options.steps}, "
+    print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, load average "
+          f"{os.getloadavg()[0]:.2f}; dual_arm_reach: {fast.n_var} variables, {fast.n_con} "
+          f"constraints, N = {fast.options.steps} Magnus steps, "
           f"{fast.options.check_times} check times")
 
     fast.evaluate(X)
@@ -71,15 +112,25 @@ def main(argv: list[str] | None = None) -> float:
     if worst > 1e-9:
         raise SystemExit("the compiled evaluation and the Pinocchio loop disagree")
 
+    portable = BatchedFunction(compile_function(fast.evaluator, PORTABLE_FLAGS),
+                               fast.batched.threads)
+    np.testing.assert_allclose(portable(X)[0][:, 0], fast.evaluate(X)[0], rtol=1e-9)
     compiled = rate(lambda: fast.evaluate(X), args.seconds, args.batch)
+    plain = rate(lambda: portable(X), args.seconds, args.batch)
     machine = rate(lambda: vm.evaluate(X), args.seconds, args.batch)
     counter = iter(range(10**9))
     loop = rate(lambda: pinocchio_evaluation(fast, geom, X[next(counter) % args.batch]),
                 args.seconds, 1)
     label = f"compiled CasADi, batch of {args.batch}, {fast.batched.threads} threads"
     baseline = "Python loop over Pinocchio and coal"
-    return report({label: compiled, f"CasADi virtual machine, batch of {args.batch}": machine,
-                   baseline: loop}, label, baseline)
+    errors = accuracy(fast, X[:args.accuracy_points])
+    print(f"default options (N = {fast.options.steps}) on {args.accuracy_points} points: "
+          f"final attitude error {errors['converged']:.1e} rad against N = "
+          f"{REFERENCE_STEPS}, {errors['solve_ivp']:.1e} rad against solve_ivp; "
+          f"Φ_int relative error {errors['phi_int']:.1e}")
+    return report({label: compiled, f"the same, compiled with {' '.join(PORTABLE_FLAGS)}": plain,
+                   f"CasADi virtual machine, batch of {args.batch}": machine, baseline: loop},
+                  label, baseline)
 
 
 if __name__ == "__main__":

@@ -1,10 +1,12 @@
 """Rollout throughput: the batched compiled CasADi path against a Python loop over Pinocchio.
 
-Both paths roll out the same random DASR-7 trajectories (degree 7, N RK4 steps: base quaternion,
-base position and end-effector poses at every node) in one process; their results are checked
-equal before anything is timed. Prints rollouts/s for each and ends with ``speedup: <n>x``.
+Both paths roll out the same random DASR-7 trajectories (degree 7, N Magnus steps: base
+quaternion, base position and end-effector poses) in one process; their results are checked equal
+at the step ends before anything is timed. The compiled path computes the 4N+1 samples of a
+:class:`~trajopt.trajectory.Trajectory` (ω_b and poses at each), the loop only the N+1 step ends.
+Prints rollouts/s for each and ends with ``speedup: <n>x``.
 
-    python -m experiments.bench_rollout [--batch 40] [--steps 100] [--seconds 3]
+    python -m experiments.bench_rollout [--batch 40] [--steps 16] [--seconds 3]
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ def report(rates: dict[str, float], fast: str, baseline: str) -> float:
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="rollouts per batched call")
-    parser.add_argument("--steps", type=int, default=100, help="RK4 steps N")
+    parser.add_argument("--steps", type=int, default=16, help="integrator steps N")
     parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement, s")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
@@ -87,8 +89,9 @@ def main(argv: list[str] | None = None) -> float:
     worst = 0.0
     for i in range(min(4, args.batch)):
         loop = ref.rollout_loop(robot, curves[i], args.steps)
-        worst = max(worst, np.abs(batch["quat"][i] - loop["quat"]).max(),
-                    np.abs(batch["ee_pos"][i].reshape(loop["ee_pos"].shape)
+        ends = slice(0, None, 4)  # the step ends among the samples
+        worst = max(worst, np.abs(batch["quat"][i, ends] - loop["quat"]).max(),
+                    np.abs(batch["ee_pos"][i, ends].reshape(loop["ee_pos"].shape)
                            - loop["ee_pos"]).max())
     print(f"max difference between the two paths: {worst:.1e}")
     if worst > 1e-10:

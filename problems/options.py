@@ -18,7 +18,9 @@ class Options:
             tolerances) or ``"penalty"`` (one cost Γ = objective / objective_scale +
             penalty_weight · Σ (error / tolerance)²; only limits and collisions as constraints).
         degree: Bézier degree n ≥ 5.
-        steps: RK4 steps N of the attitude rollout.
+        steps: integrator steps N of the attitude rollout (6th-order Magnus, 3 evaluations of
+            ω_b each; the default 20 keeps the final attitude within 1e-8 rad of the exact
+            solution on large DASR-7 motions).
         tf_mode: ``"rule"`` (shortest t_f within the limits), ``"fixed"`` or ``"variable"``.
         tf: execution time of the ``"fixed"`` mode, s.
         t_min: floor of the ``"rule"`` mode, s.
@@ -39,7 +41,7 @@ class Options:
     base: str = "floating"
     formulation: str = "constrained"
     degree: int = 7
-    steps: int = 50
+    steps: int = 20
     tf_mode: str = "rule"
     tf: float | None = None
     t_min: float = 1.0

@@ -169,7 +169,7 @@ class ScenarioProblem(Problem):
         opts, sc, bz = self.options, self.scenario, self.bezier
         p = bz.control_points(x)
         att = self.rollout_model.attitude(p)
-        theta_f, quat_f = att["theta"][:, -1], att["quat"][:, -1]
+        theta_f, quat_f = p[:, -1], att["quat"][:, -1]
         _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
         terms: dict[str, ca.MX] = {}
         rows: list[ca.MX] = []  # constrained-formulation task rows
@@ -177,7 +177,7 @@ class ScenarioProblem(Problem):
         goals = sc.task.frames(self.model, tf)
         if sc.task.moving:
             j_g = self.model.generalized_jacobian(theta_f)
-            rate_f = att["dtheta"][:, -1] / tf
+            rate_f = ca.mtimes(p, ca.DM(derivative_basis(opts.degree, 1.0, 1))) / tf
             rot_b = quat_to_rotation(quat_f)
         sin_half = math.sin(opts.orientation_tol / 2)
         for a, (arm, goal) in enumerate(zip(self.robot.arms, goals, strict=True)):
@@ -202,7 +202,7 @@ class ScenarioProblem(Problem):
                 residuals.append(vel_sq)
         quat = att["quat"]
         delta = 2 * ca.atan2(ca.sqrt(ca.sum1(quat[1:, :] ** 2) + ATTITUDE_EPS), quat[0, :])
-        terms["phi_int"] = ca.mtimes(delta**2, ca.DM(node_weights(opts.steps)))
+        terms["phi_int"] = ca.mtimes(delta**2, ca.sparsify(ca.DM(self.rollout_model.weights)))
         terms["phi_f"] = delta[-1]
         terms["phi_max"] = ca.mmax(delta)
         if sc.reactionless:
@@ -256,7 +256,7 @@ class ScenarioProblem(Problem):
         return float(self.bezier.execution_time(self.check_batch(x, "x"))[0])
 
     def rollout(self, x: np.ndarray) -> Trajectory:
-        """The planned motion of x on the N+1 rollout nodes, with ``d_min`` per node."""
+        """The planned motion of x on the rollout samples, with ``d_min`` per sample."""
         x = self.check_batch(x, "x")[0]
         p = self.bezier.control_points(x)
         traj = self.rollout_model.trajectory(p, self.execution_time(x))
@@ -392,15 +392,3 @@ class ScenarioProblem(Problem):
         tf = self.guess_time()
         return self.straight_guess(self.fixed_base_ik(tf)[0], tf)
 
-
-def node_weights(steps: int) -> np.ndarray:
-    """Quadrature weights on the N+1 equally spaced nodes of [0, 1]: Simpson for even N,
-    trapezoid otherwise."""
-    h = 1.0 / steps
-    if steps % 2 == 0:
-        w = np.ones(steps + 1)
-        w[1:-1:2], w[2:-1:2] = 4.0, 2.0
-        return w * h / 3.0
-    w = np.full(steps + 1, h)
-    w[[0, -1]] = h / 2
-    return w

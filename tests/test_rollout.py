@@ -6,7 +6,9 @@ import casadi as ca
 import numpy as np
 import pytest
 from conftest import bezier, large_motion, model, robot, rollout, theta0
+from scipy.integrate import solve_ivp
 
+import problems.options
 from trajopt import pinocchio_reference as ref
 from trajopt.rollout import Rollout
 
@@ -29,9 +31,10 @@ def test_compiled_equals_vm_and_batched_equals_one_by_one(rng):
 
 @pytest.mark.parametrize("name", ["dasr7", "single_arm", "planar2"])
 def test_rollout_equals_a_pinocchio_loop(name, rng):
-    ro = rollout(name, steps=40)
+    ro = rollout(name, steps=12)
     p = large_motion(name, rng)
-    out = {k: v[0] for k, v in ro.evaluate(p[None], compiled=False).items()}
+    ends = slice(0, None, 4)  # the step ends among the samples
+    out = {k: v[0, ends] for k, v in ro.evaluate(p[None], compiled=False).items()}
     loop = ref.rollout_loop(robot(name), p, ro.steps)
     np.testing.assert_allclose(out["quat"], loop["quat"], atol=1e-12)
     np.testing.assert_allclose(out["base_pos"], loop["base_pos"], atol=1e-12)
@@ -48,7 +51,7 @@ def test_trajectory_rates_are_physical(rng):
     tf = float(bz.tf_rule(p))
     traj = ro.trajectory(p, tf)
     assert traj.t[-1] == pytest.approx(tf)
-    for k in (10, 25, 40):
+    for k in (10, 25, 39, 63):
         theta, vel, acc = (a[0] for a in bz.sample(p, tf, traj.t[k:k + 1] / tf))
         np.testing.assert_allclose(traj.theta[k], theta, atol=1e-14)
         np.testing.assert_allclose(traj.theta_dot[k], vel, atol=1e-14)
@@ -60,19 +63,62 @@ def test_trajectory_rates_are_physical(rng):
         rotation_angle(traj.base_quat[0], traj.base_quat[-1]), abs=1e-14)
 
 
-def test_rk4_error_falls_at_fourth_order(rng):
-    m = model("dasr7")
+def final_quat(p: np.ndarray, steps: int) -> np.ndarray:
+    return np.array(Rollout(model("dasr7"), 7, steps).function(p)[2][:, -1]).ravel()
+
+
+def test_magnus_error_falls_at_sixth_order(rng):
     p = large_motion("dasr7", rng, swing_deg=90.0)
-    reference = Rollout(m, 7, 2048).function(p)[2][:, -1]
-    steps = np.array([6, 12, 24, 48])
-    errors = [rotation_angle(np.array(Rollout(m, 7, int(n)).function(p)[2][:, -1]).ravel(),
-                             np.array(reference).ravel()) for n in steps]
+    reference = final_quat(p, 400)
+    steps = np.array([8, 12, 16, 24])
+    errors = [rotation_angle(final_quat(p, int(n)), reference) for n in steps]
     slope = np.polyfit(np.log(steps), np.log(errors), 1)[0]
-    assert -4.4 < slope < -3.6, (errors, slope)
+    assert -6.5 < slope < -5.5, (errors, slope)
+
+
+@pytest.mark.parametrize("seed", [4, 5, 6])
+def test_default_steps_reach_the_attitude_to_1e_8_rad(seed):
+    """Default N against an independent solve_ivp (rtol 1e-12) of q̇ = ½ q ⊗ (0, ω) with ω
+    from Pinocchio's centroidal map, and against the same scheme at 400 steps."""
+    r, bz, ro = robot("dasr7"), bezier("dasr7"), rollout("dasr7")
+    assert ro.steps == problems.options.Options().steps
+    p = large_motion("dasr7", np.random.default_rng(seed), swing_deg=80.0)
+    swing = np.rad2deg(np.abs(p[:, -1] - p[:, 0]))
+    assert swing[:7].max() >= 60.0 and swing[7:].max() >= 60.0
+    tf = float(bz.tf_rule(p))
+    exact = ref.replay_kinematics(r, bz.motion(p, tf), tf, rtol=1e-12, atol=1e-14)
+    converged = final_quat(p, 400)
+    assert rotation_angle(converged, exact) < 1e-11
+    final = ro.trajectory(p, tf).base_quat[-1]
+    assert rotation_angle(final, exact) < 1e-8
+    assert rotation_angle(final, converged) < 1e-8
+    assert rotation_angle(exact, np.array([1.0, 0, 0, 0])) > np.deg2rad(5.0)  # a large turn
+
+
+def test_samples_inside_the_steps_follow_the_exact_attitude(rng):
+    """The quaternions at the Gauss nodes (interpolated ω) against solve_ivp at those times."""
+    r, bz, ro = robot("dasr7"), bezier("dasr7"), rollout("dasr7")
+    p = large_motion("dasr7", rng, swing_deg=80.0)
+    tf = float(bz.tf_rule(p))
+    traj = ro.trajectory(p, tf)
+    motion = bz.motion(p, tf)
+
+    def rhs(t: float, q: np.ndarray) -> np.ndarray:
+        th, thd, _ = motion(t)
+        return 0.5 * ref.quat_multiply(q, np.concatenate([[0.0], ref.zero_momentum_twist(
+            r, th, thd)[3:]]))
+
+    sol = solve_ivp(rhs, (0.0, tf), [1.0, 0, 0, 0], method="DOP853", rtol=1e-12, atol=1e-14,
+                    t_eval=traj.t)
+    errors = np.array([rotation_angle(a, b) for a, b in zip(traj.base_quat, sol.y.T,
+                                                            strict=True)])
+    assert errors[::4].max() < 1e-8  # the step ends
+    assert errors.max() < 5e-6
+    assert traj.attitude_angle().max() > np.deg2rad(5.0)
 
 
 def test_fixed_base_rollout_is_fixed_base_fk(rng):
-    r, ro = robot("dasr7"), rollout("dasr7", "fixed", steps=20)
+    r, ro = robot("dasr7"), rollout("dasr7", "fixed", steps=5)
     fixed = model("dasr7", "fixed")
     p = large_motion("dasr7", rng)
     out = {k: v[0] for k, v in ro.evaluate(p[None]).items()}
@@ -95,7 +141,7 @@ def test_planar_closed_joint_loop_leaves_a_net_base_rotation():
     p[0, 4], p[1, 3] = th0[0] + 1.2, th0[1] - 0.6
     assert np.array_equal(p[:, -1], th0)
     tf = float(bz.tf_rule(p))
-    traj = rollout("planar2", steps=200).trajectory(p, tf)
+    traj = rollout("planar2", steps=50).trajectory(p, tf)
     net = traj.base_quat[-1]
     assert np.allclose(traj.theta[-1], th0, atol=1e-14)
     angle = rotation_angle(traj.base_quat[0], net)
@@ -111,7 +157,7 @@ def test_planar_closed_joint_loop_leaves_a_net_base_rotation():
 
 
 def test_rollout_derivatives_match_finite_differences(rng):
-    ro = rollout("dasr7", steps=20)
+    ro = rollout("dasr7", steps=6)
     p = large_motion("dasr7", rng)
     sym = ca.MX.sym("P", *p.shape)
     out = ro.function(sym)

@@ -94,32 +94,31 @@ def arm_points(robot: Robot, theta: np.ndarray, quat: np.ndarray,
 
 
 def attitude_loop(robot: Robot, control_points: np.ndarray, steps: int) -> np.ndarray:
-    """Base quaternions (N+1, 4) at the nodes of the RK4 rollout in τ, by a Python loop.
+    """Base quaternions (N+1, 4) at the step ends τ_k = k/N of the rollout, by a Python loop.
 
-    Same scheme as :mod:`trajopt.rollout` (renormalised RK4 over ``steps`` steps, ω_b at the
-    2N+1 stage times), but every twist comes from Pinocchio's centroidal map.
+    Same scheme as :mod:`trajopt.rollout` (one 6th-order Magnus step per interval from ω_b at its
+    three Gauss–Legendre nodes, applied by the quaternion exponential), but every twist comes
+    from Pinocchio's centroidal map.
     """
     p = np.asarray(control_points, dtype=float)
     degree = p.shape[1] - 1
-    stages = np.linspace(0.0, 1.0, 2 * steps + 1)
-    theta = (p @ derivative_basis(degree, stages, 0)).T
-    dtheta = (p @ derivative_basis(degree, stages, 1)).T
-    omega = [zero_momentum_twist(robot, th, d)[3:] for th, d in zip(theta, dtheta, strict=True)]
     h = 1.0 / steps
+    offset = np.sqrt(15.0) / 10.0
+    nodes = ((np.arange(steps)[:, None] + np.array([0.5 - offset, 0.5, 0.5 + offset])) * h)
+    theta = (p @ derivative_basis(degree, nodes.ravel(), 0)).T
+    dtheta = (p @ derivative_basis(degree, nodes.ravel(), 1)).T
+    omega = np.array([zero_momentum_twist(robot, th, d)[3:]
+                      for th, d in zip(theta, dtheta, strict=True)]).reshape(steps, 3, 3)
     quats = [np.array([1.0, 0.0, 0.0, 0.0])]
-
-    def rate(q: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return 0.5 * quat_multiply(q, np.concatenate([[0.0], w]))
-
-    for k in range(steps):
-        q = quats[-1]
-        w0, wm, w1 = omega[2 * k], omega[2 * k + 1], omega[2 * k + 2]
-        k1 = rate(q, w0)
-        k2 = rate(q + 0.5 * h * k1, wm)
-        k3 = rate(q + 0.5 * h * k2, wm)
-        k4 = rate(q + h * k3, w1)
-        q_next = q + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        quats.append(q_next / np.linalg.norm(q_next))
+    for w1, w2, w3 in omega:
+        # Blanes et al. (2009), for Y' = A Y with A = -[w]x, whose bracket is b x a
+        a1, a2, a3 = h * w2, np.sqrt(15.0) * h / 3 * (w3 - w1), 10 * h / 3 * (w3 - 2 * w2 + w1)
+        c1 = np.cross(a2, a1)
+        c2 = -np.cross(2 * a3 + c1, a1) / 60
+        phi = a1 + a3 / 12 + np.cross(a2 + c2, -20 * a1 - a3 + c1) / 240
+        half = np.linalg.norm(phi) / 2
+        step = np.concatenate([[np.cos(half)], np.sinc(half / np.pi) / 2 * phi])
+        quats.append(quat_multiply(quats[-1], step))
     return np.array(quats)
 
 
@@ -129,7 +128,7 @@ def rollout_loop(robot: Robot, control_points: np.ndarray, steps: int) -> dict[s
     :func:`attitude_loop`, then base positions from the fixed CoM and end-effector poses from
     Pinocchio's forward kinematics: the independent reference of the tests and the baseline of
     the benchmarks. Returns ``quat`` (N+1, 4), ``base_pos`` (N+1, 3), ``ee_pos``
-    (N+1, n_arms, 3) and ``ee_rot`` at the nodes.
+    (N+1, n_arms, 3) and ``ee_rot`` at the step ends.
     """
     p = np.asarray(control_points, dtype=float)
     quats = attitude_loop(robot, p, steps)

@@ -58,11 +58,6 @@ def quat_to_rotation(q: ca.SX) -> ca.SX:
     )
 
 
-def quat_rate(q: ca.SX, omega_body: ca.SX) -> ca.SX:
-    """q̇ = ½ q ⊗ (0, ω) for an angular velocity ω given in the body frame."""
-    return 0.5 * quat_multiply(q, ca.vertcat(0, omega_body))
-
-
 def inverse_sym3(a: ca.SX) -> ca.SX:
     """Inverse of a symmetric 3×3 matrix by its adjugate (a short closed form for SX)."""
     c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[1, 2]

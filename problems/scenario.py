@@ -163,7 +163,7 @@ class ScenarioProblem(Problem):
                 dist.append(segment_segment(*segment(first), *segment(second))
                             - 2 * CAPSULE_RADIUS)
                 self.pair_names.append(label + f"{arm_names[second[0]]}{second[1]}")
-        return ca.Function("clearance", [theta], [ca.vertcat(*dist)])
+        return ca.Function("clearance", [theta], [ca.cse(ca.vertcat(*dist))])  # shared terms once
 
     def _expressions(self, x: ca.MX, tf: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
         opts, sc, bz = self.options, self.scenario, self.bezier

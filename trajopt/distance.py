@@ -50,8 +50,10 @@ def segment_box(p: ca.SX, q: ca.SX, half: np.ndarray) -> ca.SX:
     piecewise quadratic: axis i contributes nothing on the interval [a_i, b_i] of s where
     |u_i| ≤ h_i and d_i²(s − a_i)² or d_i²(s − b_i)² outside it. Its slope
     D'(s)/2 = Σ d_i² (min(s − a_i, 0) + max(s − b_i, 0)) is monotone and linear between the
-    breakpoints a_i, b_i: evaluating it there brackets the root between two neighbours, where it
-    is found in closed form. Exact, with no iteration.
+    breakpoints a_i, b_i: evaluating it at the breakpoints clamped to [0, 1] brackets the root
+    between two neighbours (or between one and −1 or 2, with no breakpoint in between), where it
+    is found in closed form; by convexity the minimiser on [0, 1] is that root clamped to [0, 1].
+    Exact, with no iteration.
     """
     d = q - p
     half = np.asarray(half, dtype=float)
@@ -68,13 +70,12 @@ def segment_box(p: ca.SX, q: ca.SX, half: np.ndarray) -> ca.SX:
         return sum(w[i] * (ca.fmin(s - a[i], 0.0) + ca.fmax(s - b[i], 0.0)) for i in range(3))
 
     lo, hi = ca.SX(-1.0), ca.SX(2.0)  # largest candidate with slope ≤ 0, smallest with ≥ 0
-    for cand in [ca.SX(0.0), ca.SX(1.0)] + [_clamp01(v) for v in a + b]:
+    for cand in [_clamp01(v) for v in a + b]:
         g = slope(cand)
         lo = ca.fmax(lo, cand - 4.0 * (g > 0))  # a candidate 4 below never wins
         hi = ca.fmin(hi, cand + 4.0 * (g < 0))
     g_lo, g_hi = slope(lo), slope(hi)
-    inner = ca.if_else(g_hi > g_lo, lo - g_lo * (hi - lo) / (g_hi - g_lo), lo)
-    s = ca.if_else(lo < 0, 0.0, ca.if_else(hi > 1, 1.0, inner))
+    s = _clamp01(ca.if_else(g_hi > g_lo, lo - g_lo * (hi - lo) / (g_hi - g_lo), lo))
     pt = p + s * d
     outside = ca.vertcat(*[ca.fmax(ca.fabs(pt[i]) - half[i], 0.0) for i in range(3)])
     return ca.sqrt(ca.fmax(ca.dot(outside, outside), TINY))

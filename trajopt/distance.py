@@ -50,10 +50,10 @@ def segment_box(p: ca.SX, q: ca.SX, half: np.ndarray) -> ca.SX:
     piecewise quadratic: axis i contributes nothing on the interval [a_i, b_i] of s where
     |u_i| ≤ h_i and d_i²(s − a_i)² or d_i²(s − b_i)² outside it. Its slope
     D'(s)/2 = Σ d_i² (min(s − a_i, 0) + max(s − b_i, 0)) is monotone and linear between the
-    breakpoints a_i, b_i: evaluating it at the breakpoints clamped to [0, 1] brackets the root
-    between two neighbours (or between one and −1 or 2, with no breakpoint in between), where it
-    is found in closed form; by convexity the minimiser on [0, 1] is that root clamped to [0, 1].
-    Exact, with no iteration.
+    breakpoints a_i, b_i: evaluating it at the breakpoints (where axis i itself adds nothing)
+    brackets the root between two neighbours, or between one and −1 or 2 with no breakpoint in
+    between, where it is found in closed form; by convexity the minimiser on [0, 1] is that root
+    clamped to [0, 1]. Exact, with no iteration.
     """
     d = q - p
     half = np.asarray(half, dtype=float)
@@ -66,14 +66,16 @@ def segment_box(p: ca.SX, q: ca.SX, half: np.ndarray) -> ca.SX:
         b.append(ca.if_else(moving[i], ca.fmax(t1, t2), BIG))  # never leaves it
         w.append(d[i] * d[i])
 
-    def slope(s: ca.SX) -> ca.SX:
-        return sum(w[i] * (ca.fmin(s - a[i], 0.0) + ca.fmax(s - b[i], 0.0)) for i in range(3))
+    def slope(s: ca.SX, axes: tuple[int, ...] = (0, 1, 2)) -> ca.SX:
+        return sum(w[i] * (ca.fmin(s - a[i], 0.0) + ca.fmax(s - b[i], 0.0)) for i in axes)
 
     lo, hi = ca.SX(-1.0), ca.SX(2.0)  # largest candidate with slope ≤ 0, smallest with ≥ 0
-    for cand in [_clamp01(v) for v in a + b]:
-        g = slope(cand)
-        lo = ca.fmax(lo, cand - 4.0 * (g > 0))  # a candidate 4 below never wins
-        hi = ca.fmin(hi, cand + 4.0 * (g < 0))
+    for i in range(3):
+        others = tuple(j for j in range(3) if j != i)
+        for cand in (a[i], b[i]):
+            g = slope(cand, others)  # axis i adds nothing at its own breakpoints
+            lo = ca.fmax(lo, cand - 4 * BIG * (g > 0))  # a candidate 4·BIG below never wins
+            hi = ca.fmin(hi, cand + 4 * BIG * (g < 0))
     g_lo, g_hi = slope(lo), slope(hi)
     s = _clamp01(ca.if_else(g_hi > g_lo, lo - g_lo * (hi - lo) / (g_hi - g_lo), lo))
     pt = p + s * d

@@ -6,7 +6,7 @@ at the step ends before anything is timed. The compiled path computes the 4N+1 s
 :class:`~trajopt.trajectory.Trajectory` (ω_b and poses at each), the loop only the N+1 step ends.
 Prints rollouts/s for each and ends with ``speedup: <n>x``.
 
-    python -m experiments.bench_rollout [--batch 40] [--steps 16] [--seconds 3]
+    python -m experiments.bench_rollout [--batch 40] [--steps 20] [--seconds 3]
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def report(rates: dict[str, float], fast: str, baseline: str) -> float:
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="rollouts per batched call")
-    parser.add_argument("--steps", type=int, default=16, help="integrator steps N")
+    parser.add_argument("--steps", type=int, default=20, help="integrator steps N")
     parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement, s")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)

@@ -26,9 +26,9 @@ class Analysis:
     Attributes:
         metrics: the table's columns (SI units, rad) and ``success``; see
             :meth:`problems.scenario.ScenarioProblem.metrics`.
-        trajectory: the motion on the rollout nodes, ``d_min`` per node (None when only the
+        trajectory: the motion on the rollout samples, ``d_min`` per sample (None when only the
             metrics were asked for).
-        clearances: (n_pairs, K) clearance of every checked pair at every node, m; None without
+        clearances: (n_pairs, K) clearance of every checked pair at every sample, m; None without
             checks or without the trajectory.
         torques: (K, n_joints) joint torques along the trajectory by free-floating inverse
             dynamics, N·m; None without the trajectory.

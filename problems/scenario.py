@@ -87,7 +87,7 @@ class ScenarioProblem(Problem):
     # -- a solution: motion, analysis -----------------------------------------------------------
 
     def rollout(self, x: np.ndarray) -> Trajectory:
-        """The planned motion of x on the N+1 rollout nodes, with ``d_min`` per node."""
+        """The planned motion of x on the rollout samples, with ``d_min`` per sample."""
         return self._motion(self.check_point(x, "x", in_box=True))[0]
 
     def _motion(self, x: np.ndarray) -> tuple[Trajectory, np.ndarray | None]:

@@ -3,7 +3,7 @@
 The joint path is a Bézier curve per joint (:class:`~trajopt.bezier.BezierJoints`: degree, end
 conditions, t_f mode); the base attitude is rolled out in normalised time
 (:class:`~trajopt.rollout.Rollout`, N steps); clearances are checked at ``check_times`` evenly
-spaced times; Φ_int is a quadrature over the rollout nodes. Every term is one CasADi expression,
+spaced times; Φ_int is a quadrature over the rollout's samples. Every term is one CasADi expression,
 built once: the batched ``evaluate`` and the NLP view both come from
 :attr:`BezierShooting.function`.
 
@@ -99,7 +99,7 @@ class BezierShooting:
             else:
                 dist.append(segment_segment(*segment(first), *segment(second)) - 2 * radius)
                 self.pair_names.append(label + f"{arm_names[second[0]]}{second[1]}")
-        return ca.Function("clearance", [theta], [ca.vertcat(*dist)])
+        return ca.Function("clearance", [theta], [ca.cse(ca.vertcat(*dist))])  # shared terms once
 
     def expressions(self, x: ca.MX, tf: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
         """F (the formulation's cost), G (task rows, then clearances; no hull rows) and the
@@ -107,7 +107,7 @@ class BezierShooting:
         opts, sc, bz = self.options, self.scenario, self.bezier
         p = bz.control_points(x)
         att = self.rollout_model.attitude(p)
-        theta_f, quat_f = att["theta"][:, -1], att["quat"][:, -1]
+        theta_f, quat_f = p[:, -1], att["quat"][:, -1]
         _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
         terms: dict[str, ca.MX] = {}
         rows: list[ca.MX] = []  # constrained-formulation task rows
@@ -115,7 +115,7 @@ class BezierShooting:
         goals = sc.task.frames(self.model, tf)
         if sc.task.moving:
             j_g = self.model.generalized_jacobian(theta_f)
-            rate_f = att["dtheta"][:, -1] / tf
+            rate_f = ca.mtimes(p, ca.DM(derivative_basis(opts.degree, 1.0, 1))) / tf
             rot_b = quat_to_rotation(quat_f)
         sin_half = math.sin(opts.orientation_tol / 2)
         for a, (arm, goal) in enumerate(zip(self.robot.arms, goals, strict=True)):
@@ -140,7 +140,7 @@ class BezierShooting:
                 residuals.append(vel_sq)
         quat = att["quat"]
         delta = 2 * ca.atan2(ca.sqrt(ca.sum1(quat[1:, :] ** 2) + ATTITUDE_EPS), quat[0, :])
-        terms["phi_int"] = ca.mtimes(delta**2, ca.DM(node_weights(opts.steps)))
+        terms["phi_int"] = ca.mtimes(delta**2, ca.sparsify(ca.DM(self.rollout_model.weights)))
         terms["phi_f"] = delta[-1]
         terms["phi_max"] = ca.mmax(delta)
         if sc.reactionless:
@@ -186,15 +186,3 @@ class BezierShooting:
             ubz = np.append(ubz, self.options.tf_bounds[1])
         return NLP(z, f, g, lbz, ubz, n_var)
 
-
-def node_weights(steps: int) -> np.ndarray:
-    """Quadrature weights on the N+1 equally spaced nodes of [0, 1]: Simpson for even N,
-    trapezoid otherwise."""
-    h = 1.0 / steps
-    if steps % 2 == 0:
-        w = np.ones(steps + 1)
-        w[1:-1:2], w[2:-1:2] = 4.0, 2.0
-        return w * h / 3.0
-    w = np.full(steps + 1, h)
-    w[[0, -1]] = h / 2
-    return w

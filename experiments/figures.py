@@ -28,6 +28,7 @@ from experiments import runs  # noqa: E402
 from problems.options import DEG  # noqa: E402
 from trajopt.trajectory import Trajectory  # noqa: E402
 
+FRAMES = 41  # animation frames, evenly spaced in time
 ARM_COLOURS = ("tab:blue", "tab:orange")
 NAMES = ("convergence", "joint_angles", "joint_rates", "base_attitude", "ee_paths", "snapshots",
          "distances", "torques")
@@ -105,10 +106,17 @@ def animate(run_dir: Path, run_id: str, out: Path | None = None, fps: int = 10) 
         ax.set_title(f"{record['scenario']} · {record['solver']}\n"
                      f"t = {data['t'][k]:.1f} s, δφ = {angle[k]:.3f}°", fontsize=9)
 
-    movie = animation.FuncAnimation(fig, frame, frames=len(data["t"]))
+    movie = animation.FuncAnimation(fig, frame, frames=even_frames(data["t"], FRAMES))
     movie.save(out, writer=animation.PillowWriter(fps=fps), dpi=80)
     plt.close(fig)
     return out
+
+
+def even_frames(t: np.ndarray, count: int) -> list[int]:
+    """Indices of the samples t (s, increasing) nearest to ``count`` evenly spaced instants
+    over [t₀, t_end]: the rollout's samples are not evenly spaced in time."""
+    even = np.linspace(t[0], t[-1], count)
+    return [int(k) for k in np.unique(np.abs(t[None, :] - even[:, None]).argmin(axis=1))]
 
 
 # -- loading --------------------------------------------------------------------------------

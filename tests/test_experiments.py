@@ -378,3 +378,15 @@ def test_every_run_is_replayed_kinematically_by_pinocchio(tiny_run):
         assert replay["kinematic_ee_pos_m"] <= 1e-5, record["id"]
         assert replay["kinematic_attitude_rad"] <= 1e-6, record["id"]
         assert np.isfinite(replay["dynamic_ee_pos_m"])
+
+
+def test_animation_frames_are_evenly_spaced_in_time():
+    from experiments.figures import even_frames
+
+    p = problems.get("planar_reach", compiled=False)
+    t = p.rollout(p.default_guess()).t  # 4N + 1 samples, clustered at the Gauss nodes
+    frames = even_frames(t, 41)
+    assert len(frames) == 41 and frames[0] == 0 and frames[-1] == len(t) - 1
+    gaps = np.diff(t[frames])
+    assert gaps.max() <= 1.5 * t[-1] / 40 and gaps.min() >= 0.5 * t[-1] / 40
+

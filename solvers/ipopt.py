@@ -9,6 +9,7 @@ time are reported as they are; a failed solve is never dressed up as a success.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import casadi as ca
 import numpy as np
@@ -45,9 +46,9 @@ class Ipopt:
     start); multistart [1] (M starts: the given x0 or the default guess first, then random
     points drawn with the seed); feasibility_tol [1e-6] (for the result's ``feasible``);
     print_level [0]; compiled [True] (the gradient, constraint Jacobian and Lagrangian Hessian
-    that IPOPT calls are generated as C, compiled once and cached on disk: about 15x faster than
-    CasADi's VM after a first build of a minute or two per problem); ipopt_options [None] (more
-    IPOPT options, passed through).
+    that IPOPT calls are generated as C, compiled in parallel once and cached on disk: about 15x
+    faster than CasADi's VM after a first build of about 15-30 s per dual-arm problem);
+    ipopt_options [None] (more IPOPT options, passed through).
     """
 
     name = "ipopt"
@@ -84,15 +85,20 @@ class Ipopt:
             if o["max_time"] is not None:
                 ipopt["max_wall_time"] = float(o["max_time"])
             ipopt.update(o["ipopt_options"] or {})
-            # few directions per derivative sweep keep the generated code small enough to build
+            # one direction per derivative sweep: each map'd SX kernel then has one forward and
+            # one forward-over-adjoint derivative, where four directions (CasADi's default 64
+            # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
             oracle = ca.Function("nlp", [nlp.z, ca.MX.sym("p", 0)], [nlp.f, nlp.g],
-                                 ["x", "p"], ["f", "g"], {"max_num_dir": 4})
+                                 ["x", "p"], ["f", "g"], {"max_num_dir": 1})
             settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
             if o["compiled"]:
-                compiled = {option: compile_function(solver.get_function(name), LARGE_FLAGS)
-                            for option, name in DERIVATIVES
-                            if option != "hess_lag" or o["hessian"] == "exact"}
+                needed = [(option, solver.get_function(name)) for option, name in DERIVATIVES
+                          if option != "hess_lag" or o["hessian"] == "exact"]
+                with ThreadPoolExecutor(len(needed)) as pool:  # gcc runs in parallel
+                    built = pool.map(lambda fn: compile_function(fn, LARGE_FLAGS),
+                                     [fn for _, fn in needed])
+                    compiled = dict(zip([option for option, _ in needed], built, strict=True))
                 solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})
             self._solvers[key] = (problem, nlp, solver)
         return self._solvers[key][1:]

@@ -30,8 +30,8 @@ class Options:
         d_safe: required capsule clearance, m.
         check_times: number of evenly spaced collision-check times (t = 0 and t_f included).
         penalty_weight: weight of the squared normalised task errors in the penalty cost.
-        objective_scale: divisor of the objective in the penalty cost; default (1°)² for Φ_int,
-            100 s for t_f.
+        objective_scale: divisor of the objective in the penalty cost (default (1°)² for
+            Φ_int, 100 s for t_f) and in the constrained NLP's cost (default (1°)², 1 s).
         threads: threads of batched evaluation (default: the number of CPUs).
         compiled: evaluate through generated C code (True) or CasADi's virtual machine.
     """

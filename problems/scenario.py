@@ -41,7 +41,8 @@ CAPSULE_RADIUS = 0.07  # m, every link capsule
 BASE_HALF = (0.5, 0.5, 0.5)  # m, half extents of the base box (Σ_b, centred at its origin)
 CLEARANCE_SCALE = 0.05  # m, divisor of the clearance rows
 SUCCESS = {"position": 5e-3, "orientation": 0.5 * DEG, "velocity": 1e-3, "violation": 1e-6}
-OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 100.0}
+OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 100.0}  # of the penalty cost
+NLP_OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 1.0}  # of the constrained NLP's cost
 ATTITUDE_EPS = 1e-30  # keeps δφ = 2 atan2(‖q_v‖, q_w) differentiable at q_v = 0
 
 
@@ -80,8 +81,9 @@ class Scenario:
 class NLP:
     """The NLP view of a problem: minimise f(z) s.t. g(z) ≤ 0, lbz ≤ z ≤ ubz (CasADi MX).
 
-    ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` (the NLP
-    treats t_f as a variable with smooth limit conditions, SPEC §3).
+    ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` and t_f
+    matters (the NLP treats t_f as a variable with smooth limit conditions, SPEC §3). ``f`` is
+    the formulation's cost over :meth:`ScenarioProblem._objective_scale`.
     """
 
     z: ca.MX
@@ -315,19 +317,38 @@ class ScenarioProblem(Problem):
     # -- NLP view, guesses ----------------------------------------------------------------------
 
     def nlp(self) -> NLP:
-        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``)."""
+        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``).
+
+        In the ``"rule"`` time mode t_f is a variable when the objective or the task depends on
+        it; otherwise it would only be a slack of the velocity and acceleration rows (which the
+        rule meets by construction) with no curvature, so the NLP leaves t_f and those rows out
+        (x carries no t_f in this mode: the point that ``evaluate`` sees is the same).
+        """
         bz = self.bezier
         rule = bz.tf_mode == "rule"
-        z = ca.MX.sym("z", self.n_var + rule)
-        x = z[: self.n_var]
-        tf = z[self.n_var] if rule else bz.execution_time(x)
-        f, g, _ = self.function(x, tf)
-        g = ca.vertcat(g, bz.hull_conditions(x, tf=tf))
+        x, tf = ca.MX.sym("x", self.n_var), ca.MX.sym("tf")
+        f, g, _ = self.function(x, tf if rule else bz.execution_time(x))
+        hull = bz.hull_conditions(x, tf=tf if rule else None)
+        timed = rule and ca.depends_on(ca.vertcat(f, g), tf)
+        if rule and not timed:
+            hull = hull[[i for i, d in enumerate(ca.which_depends(hull, tf, 1, True)) if not d]]
+        terms = ca.Function("nlp_terms", [x, tf], [f / self._objective_scale(),
+                                                   ca.vertcat(g, hull)])
         lbz, ubz = self.lower, self.upper
-        if rule:
-            lbz = np.append(lbz, self.options.t_min)
-            ubz = np.append(ubz, self.options.tf_bounds[1])
-        return NLP(z, f, g, lbz, ubz, self.n_var)
+        if not timed:  # f and g do not depend on t_f: pass the rule's, as evaluate does
+            return NLP(x, *terms(x, bz.execution_time(x)), lbz, ubz, self.n_var)
+        z = ca.MX.sym("z", self.n_var + 1)
+        lbz = np.append(lbz, self.options.t_min)
+        ubz = np.append(ubz, self.options.tf_bounds[1])
+        return NLP(z, *terms(z[: self.n_var], z[self.n_var]), lbz, ubz, self.n_var)
+
+    def _objective_scale(self) -> float:
+        """Divisor of the NLP's cost: in the constrained formulation the objective in (1°)²
+        (Φ_int in rad² is ~1e-4 where IPOPT's tolerance is 1e-8) or in s; 1 for the penalty
+        cost, which is scaled already."""
+        if self.options.formulation == "penalty":
+            return 1.0
+        return self.options.objective_scale or NLP_OBJECTIVE_SCALES[self.scenario.objective]
 
     def goal_frames(self, tf: float) -> list:
         """Numeric goal frames at time tf (s): (position, rotation, velocity or None) per arm."""

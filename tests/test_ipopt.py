@@ -60,6 +60,26 @@ def test_nlp_is_the_evaluated_problem_in_objective_units(name, timed):
         assert G[0, g.size:].max() <= 1e-12  # the rows left out hold by the rule
 
 
+def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations():
+    p = problems.get("single_arm_reach")
+    r = Ipopt().solve(p)
+    assert r.status == "Solve_Succeeded" and r.nit <= 100  # 36 measured
+    assert p.metrics(r.x, torques=False)["success"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, iterations", [("dual_arm_reactionless", 100),
+                                              ("dual_arm_capture", 150),
+                                              ("dual_arm_reach", 350)])
+def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name, iterations):
+    """Measured 51, 117 and 299 iterations (dual_arm_reach creeps towards Φ_int ≈ 2e-6 deg²
+    for its last two hundred)."""
+    p = problems.get(name)
+    r = Ipopt(max_iterations=1000).solve(p)
+    assert r.status == "Solve_Succeeded" and r.nit <= iterations
+    assert p.metrics(r.x, torques=False)["success"]
+
+
 def test_hybrid_single_arm_reach_succeeds():
     p = problems.get("single_arm_reach")
     r = Hybrid(pso={"max_evaluations": 8000, "max_iterations": 10**6}).solve(p, seed=0)

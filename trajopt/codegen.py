@@ -5,9 +5,11 @@ repository. A library is keyed by the SHA-256 of the generated C code, the compi
 CasADi version and the processor, so any change in what generated it makes a new one. Without a C
 compiler the Function is returned as it is and runs on CasADi's virtual machine.
 
-Flags: ``-march=native`` (the library is built where it runs) and ``-ffinite-math-only``, which
-lets gcc inline ``fmin``/``fmax``. The kernels never form NaN or inf (every division is guarded,
-and problems reject non-finite input), and the tests check the compiled code against the VM.
+Flags: ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``; no ``-march=native``,
+whose fused multiply-adds round differently from one processor to the next (the evaluator of
+``dual_arm_reach`` then differs in the last bits, for 1 % more evaluations per second). The
+kernels never form NaN or inf (every division is guarded, and problems reject non-finite input),
+and the tests check the compiled code against the VM.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from pathlib import Path
 import casadi as ca
 import platformdirs
 
-FAST_FLAGS = ("-O2", "-march=native", "-ffinite-math-only", "-fno-signed-zeros")
+FAST_FLAGS = ("-O2", "-ffinite-math-only", "-fno-signed-zeros")
 PORTABLE_FLAGS = ("-O2",)
 LARGE_FLAGS = ("-O1",)  # for megabytes of derivative code: -O2 takes minutes longer to build
 

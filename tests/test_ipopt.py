@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 import problems
-from problems.options import DEG
 from solvers import ConstrainedPSO, Hybrid, Ipopt
 
 OPTIMUM = Path(__file__).resolve().parents[1] / "results" / "planar_reach_optimum.json"
@@ -35,29 +34,6 @@ def test_nlp_derivatives_match_finite_differences():
         assert g_f[i, 0] == pytest.approx(fd_f, rel=1e-5, abs=1e-9)
         np.testing.assert_allclose(j_g[:, i], fd_g, rtol=1e-5, atol=1e-5 * max(1.0, np.abs(
             j_g[:, i]).max()))
-
-
-@pytest.mark.parametrize("name, timed", [("dual_arm_reach", False),
-                                         ("dual_arm_reactionless", True)])
-def test_nlp_is_the_evaluated_problem_in_objective_units(name, timed):
-    """f is the objective in (1°)² or s; g is evaluate's G without the velocity and
-    acceleration rows when t_f is only their slack (the rule meets them)."""
-    p = problems.get(name)
-    nlp = p.nlp()
-    assert nlp.z.numel() == p.n_var + timed
-    fn = ca.Function("nlp", [nlp.z], [nlp.f, nlp.g])
-    rng = np.random.default_rng(2)
-    x = np.clip(p.default_guess() + rng.normal(size=p.n_var) * 0.05, p.lower, p.upper)
-    f, g = (np.array(v).ravel() for v in fn(nlp.to_z(x, p.execution_time(x))))
-    F, G = p.evaluate(x)
-    scale = {"phi_int": DEG**2, "tf": 1.0}[p.scenario.objective]
-    assert f[0] == pytest.approx(F[0] / scale, rel=1e-12)
-    if timed:
-        np.testing.assert_allclose(g, G[0], rtol=1e-12, atol=1e-12)
-    else:
-        assert g.size < G.shape[1]
-        np.testing.assert_allclose(g, G[0, :g.size], rtol=1e-12, atol=1e-12)
-        assert G[0, g.size:].max() <= 1e-12  # the rows left out hold by the rule
 
 
 def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations():

@@ -157,21 +157,28 @@ def test_penalty_formulation_is_the_weighted_sum(rng):
     assert p.n_con == problem("dual_arm_reach").n_con - 4  # no task rows
 
 
-def test_nlp_view_matches_evaluate(rng):
+@pytest.mark.parametrize("name, extra", [("dual_arm_reach", 0), ("dual_arm_capture", 0),
+                                         ("dual_arm_reactionless", 1)])
+def test_nlp_view_matches_evaluate(rng, name, extra):
+    """f is the objective in (1°)² or s; g is evaluate's G, without the velocity and
+    acceleration rows where t_f (then not an NLP variable) is only their slack."""
     import casadi as ca
 
-    for name in ("dual_arm_reach", "dual_arm_capture"):
-        p = problem(name)
-        nlp = p.nlp()
-        fg = ca.Function("fg", [nlp.z], [nlp.f, nlp.g])
-        x = random_points(p, 1, rng)[0]
-        z = nlp.to_z(x, p.execution_time(x))
-        f, g = (np.array(v).ravel() for v in fg(z))
-        F, G = p.evaluate(x)
-        assert f[0] == pytest.approx(F[0], rel=1e-9)
-        np.testing.assert_allclose(g, G[0], rtol=1e-9, atol=1e-9)
-        np.testing.assert_array_equal(nlp.from_z(z), x)
-        assert len(nlp.lbz) == len(nlp.ubz) == nlp.z.numel()
+    p = problem(name)
+    nlp = p.nlp()
+    assert nlp.z.numel() == p.n_var + extra
+    fg = ca.Function("fg", [nlp.z], [nlp.f, nlp.g])
+    x = random_points(p, 1, rng)[0]
+    z = nlp.to_z(x, p.execution_time(x))
+    f, g = (np.array(v).ravel() for v in fg(z))
+    F, G = p.evaluate(x)
+    scale = {"phi_int": math.radians(1.0) ** 2, "tf": 1.0}[p.scenario.objective]
+    assert f[0] == pytest.approx(F[0] / scale, rel=1e-9)
+    np.testing.assert_allclose(g, G[0, :g.size], rtol=1e-9, atol=1e-9)
+    assert (g.size < G.shape[1]) == (name == "dual_arm_reach")
+    assert G[0, g.size:].max(initial=-1.0) <= 1e-12  # the rows left out hold by the rule
+    np.testing.assert_array_equal(nlp.from_z(z), x)
+    assert len(nlp.lbz) == len(nlp.ubz) == nlp.z.numel()
 
 
 def test_capture_goal_moves_with_the_target():

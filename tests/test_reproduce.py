@@ -1,8 +1,8 @@
 """The committed ``results/paper-quick`` tables reproduce from the config (Build item 4).
 
 Regenerate them, after a change that moves the numbers, with
-``trajopt run paper-quick --out results --no-figures`` (``--out results`` rewrites
-``results/paper-quick``; remove the old run files first).
+``rm -rf results/paper-quick && trajopt run paper-quick --out results`` (finished run files
+would otherwise be kept: a sweep resumes).
 """
 
 from __future__ import annotations

@@ -79,9 +79,12 @@ class Ipopt:
                                  f"{problem!r} has none")
             nlp = problem.nlp()
             o = self.options
+            # bound_relax_factor 0: IPOPT's default relaxes bounds by 1e-8, and the final point,
+            # put back on them, then missed squared task rows by up to 1e-5
             ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
                      "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
-                     "hessian_approximation": o["hessian"], "sb": "yes"}
+                     "hessian_approximation": o["hessian"], "bound_relax_factor": 0.0,
+                     "sb": "yes"}
             if o["max_time"] is not None:
                 ipopt["max_wall_time"] = float(o["max_time"])
             ipopt.update(o["ipopt_options"] or {})

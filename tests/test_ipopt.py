@@ -40,7 +40,9 @@ def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations(
     p = problems.get("single_arm_reach")
     r = Ipopt().solve(p)
     assert r.status == "Solve_Succeeded" and r.nit <= 100  # 36 measured
-    assert p.metrics(r.x, torques=False)["success"]
+    m = p.metrics(r.x, torques=False)
+    assert m["success"]
+    assert m["violation"] <= 1e-8  # IPOPT's constr_viol_tol, on every row (was 7.7e-7)
 
 
 @pytest.mark.slow

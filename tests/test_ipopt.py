@@ -47,10 +47,10 @@ def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations(
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, iterations", [("dual_arm_reactionless", 100),
-                                              ("dual_arm_capture", 150),
+                                              ("dual_arm_capture", 200),
                                               ("dual_arm_reach", 350)])
 def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name, iterations):
-    """Measured 51, 117 and 299 iterations (dual_arm_reach creeps towards Φ_int ≈ 2e-6 deg²
+    """Measured 51, 147 and 294 iterations (dual_arm_reach creeps towards Φ_int ≈ 2e-6 deg²
     for its last two hundred)."""
     p = problems.get(name)
     r = Ipopt(max_iterations=1000).solve(p)

@@ -62,8 +62,8 @@ class TaskOptions:
         phi_f_max: bound on the final attitude disturbance Φ_f (reactionless), rad.
         d_safe: required capsule clearance, m.
         penalty_weight: weight of the squared normalised task errors in the penalty cost.
-        objective_scale: divisor of the objective in the penalty cost; default (1°)² for Φ_int,
-            100 s for t_f.
+        objective_scale: divisor of the objective in the penalty cost (default (1°)² for
+            Φ_int, 100 s for t_f) and in the constrained NLP's cost (default (1°)², 1 s).
     """
 
     base: str = "floating"

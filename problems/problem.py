@@ -20,8 +20,9 @@ import numpy as np
 class NLP:
     """The NLP view of a problem: minimise f(z) s.t. g(z) ≤ 0, lbz ≤ z ≤ ubz (CasADi MX).
 
-    ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` (the NLP
-    treats t_f as a variable with smooth limit conditions, SPEC §3).
+    ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` and t_f
+    matters (the NLP treats t_f as a variable with smooth limit conditions, SPEC §3). ``f`` is
+    the formulation's cost over the transcription's ``objective_scale()``.
     """
 
     z: ca.MX

@@ -35,7 +35,8 @@ from trajopt.rollout import Rollout
 from trajopt.spatial import quat_to_rotation
 
 CLEARANCE_SCALE = 0.05  # m, divisor of the clearance rows
-OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 100.0}
+OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 100.0}  # of the penalty cost
+NLP_OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 1.0}  # of the constrained NLP's cost
 ATTITUDE_EPS = 1e-30  # keeps δφ = 2 atan2(‖q_v‖, q_w) differentiable at q_v = 0
 
 
@@ -171,18 +172,36 @@ class BezierShooting:
         return f, g, ca.vertcat(*terms.values())
 
     def nlp(self) -> NLP:
-        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``)."""
-        bz = self.bezier
-        rule = bz.tf_mode == "rule"
-        n_var = bz.n_var
-        z = ca.MX.sym("z", n_var + rule)
-        x = z[:n_var]
-        tf = z[n_var] if rule else bz.execution_time(x)
-        f, g, _ = self.function(x, tf)
-        g = ca.vertcat(g, bz.hull_conditions(x, tf=tf))
-        lbz, ubz = bz.lower_bounds, bz.upper_bounds
-        if rule:
-            lbz = np.append(lbz, self.options.t_min)
-            ubz = np.append(ubz, self.options.tf_bounds[1])
-        return NLP(z, f, g, lbz, ubz, n_var)
+        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``).
 
+        In the ``"rule"`` time mode t_f is a variable when the objective or the task depends on
+        it; otherwise it would only be a slack of the velocity and acceleration rows (which the
+        rule meets by construction) with no curvature, so the NLP leaves t_f and those rows out
+        (x carries no t_f in this mode: the point that ``evaluate`` sees is the same).
+        """
+        bz = self.bezier
+        n_var = bz.n_var
+        rule = bz.tf_mode == "rule"
+        x, tf = ca.MX.sym("x", n_var), ca.MX.sym("tf")
+        f, g, _ = self.function(x, tf if rule else bz.execution_time(x))
+        hull = bz.hull_conditions(x, tf=tf if rule else None)
+        timed = rule and ca.depends_on(ca.vertcat(f, g), tf)
+        if rule and not timed:
+            hull = hull[[i for i, d in enumerate(ca.which_depends(hull, tf, 1, True)) if not d]]
+        terms = ca.Function("nlp_terms", [x, tf], [f / self.objective_scale(),
+                                                   ca.vertcat(g, hull)])
+        lbz, ubz = bz.lower_bounds, bz.upper_bounds
+        if not timed:  # f and g do not depend on t_f: pass the rule's, as evaluate does
+            return NLP(x, *terms(x, bz.execution_time(x)), lbz, ubz, n_var)
+        z = ca.MX.sym("z", n_var + 1)
+        lbz = np.append(lbz, self.options.t_min)
+        ubz = np.append(ubz, self.options.tf_bounds[1])
+        return NLP(z, *terms(z[:n_var], z[n_var]), lbz, ubz, n_var)
+
+    def objective_scale(self) -> float:
+        """Divisor of the NLP's cost: in the constrained formulation the objective in (1°)²
+        (Φ_int in rad² is ~1e-4 where IPOPT's tolerance is 1e-8) or in s; 1 for the penalty
+        cost, which is scaled already."""
+        if self.options.formulation == "penalty":
+            return 1.0
+        return self.options.objective_scale or NLP_OBJECTIVE_SCALES[self.scenario.objective]

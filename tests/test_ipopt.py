@@ -36,6 +36,28 @@ def test_nlp_derivatives_match_finite_differences():
             j_g[:, i]).max()))
 
 
+def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations():
+    p = problems.get("single_arm_reach")
+    r = Ipopt().solve(p)
+    assert r.status == "Solve_Succeeded" and r.nit <= 100  # 36 measured
+    m = p.metrics(r.x, torques=False)
+    assert m["success"]
+    assert m["violation"] <= 1e-8  # IPOPT's constr_viol_tol, on every row (was 7.7e-7)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, iterations", [("dual_arm_reactionless", 100),
+                                              ("dual_arm_capture", 200),
+                                              ("dual_arm_reach", 350)])
+def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name, iterations):
+    """Measured 51, 147 and 294 iterations (dual_arm_reach creeps towards Φ_int ≈ 2e-6 deg²
+    for its last two hundred)."""
+    p = problems.get(name)
+    r = Ipopt(max_iterations=1000).solve(p)
+    assert r.status == "Solve_Succeeded" and r.nit <= iterations
+    assert p.metrics(r.x, torques=False)["success"]
+
+
 def test_hybrid_single_arm_reach_succeeds():
     p = problems.get("single_arm_reach")
     r = Hybrid(pso={"max_evaluations": 8000, "max_iterations": 10**6}).solve(p, seed=0)

@@ -10,9 +10,11 @@ time); a library is loaded only when it matches its record, and is rebuilt other
 cut short, overwritten or foreign is never loaded. A cache that cannot be written, or a build that
 fails, leaves the Function on the virtual machine with a warning.
 
-Flags: ``-march=native`` (the library is built where it runs) and ``-ffinite-math-only``, which
-lets gcc inline ``fmin``/``fmax``. The kernels never form NaN or inf (every division is guarded,
-and problems reject non-finite input), and the tests check the compiled code against the VM.
+Flags: ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``; no ``-march=native``,
+whose fused multiply-adds round differently from one processor to the next (the evaluator of
+``dual_arm_reach`` then differs in the last bits, for 1 % more evaluations per second). The
+kernels never form NaN or inf (every division is guarded, and problems reject non-finite input),
+and the tests check the compiled code against the VM.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from pathlib import Path
 import casadi as ca
 import platformdirs
 
-FAST_FLAGS = ("-O2", "-march=native", "-ffinite-math-only", "-fno-signed-zeros")
+FAST_FLAGS = ("-O2", "-ffinite-math-only", "-fno-signed-zeros")
 PORTABLE_FLAGS = ("-O2",)
 LARGE_FLAGS = ("-O1",)  # for megabytes of derivative code: -O2 takes minutes longer to build
 

@@ -58,6 +58,19 @@ def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name, 
     assert p.metrics(r.x, torques=False)["success"]
 
 
+@pytest.mark.slow
+def test_multistart_reports_every_start_of_dual_arm_reach():
+    """Measured 294, 149 and 319 iterations, all Solve_Succeeded and feasible."""
+    p = problems.get("dual_arm_reach")
+    r = Ipopt(multistart=3, max_iterations=1000).solve(p, seed=0)
+    assert len(r.info["starts"]) == 3
+    for start in r.info["starts"]:
+        assert start["status"] == "Solve_Succeeded" and start["iterations"] <= 350
+        assert start["violation"] == 0
+    assert r.nit == sum(s["iterations"] for s in r.info["starts"])
+    assert r.success and p.metrics(r.x, torques=False)["success"]
+
+
 def test_hybrid_single_arm_reach_succeeds():
     p = problems.get("single_arm_reach")
     r = Hybrid(pso={"max_evaluations": 8000, "max_iterations": 10**6}).solve(p, seed=0)

@@ -26,7 +26,7 @@ def run(name: str, seed: int, evaluations: int) -> dict:
     r = ConstrainedPSO(max_iterations=10**9, max_evaluations=evaluations).solve(
         bench.problem(), seed=seed)
     return {"problem": name, "seed": seed, "f": r.f, "feasible": r.feasible,
-            "solved": bench.solved(r.f, r.feasible), "nfev": r.nfev, "wall_time": r.wall_time}
+            "solved": bench.solved(r.x), "nfev": r.nfev, "wall_time": r.wall_time}
 
 
 def table(runs: pd.DataFrame) -> pd.DataFrame:

@@ -146,7 +146,7 @@ def test_benchmark_subset(name):
     for seed in range(2):
         r = ConstrainedPSO(max_iterations=10**6, max_evaluations=budget).solve(
             bench.problem(), seed=seed)
-        assert bench.solved(r.f, r.feasible), (seed, r.f, bench.f_star)
+        assert bench.solved(r.x), (seed, r.f, bench.f_star)
 
 
 def test_bad_options():

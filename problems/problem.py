@@ -42,6 +42,21 @@ class Problem:
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    has_jacobian: bool = False
+    """Whether :meth:`jacobian` gives exact derivatives (solvers use finite differences
+    otherwise)."""
+
+    @property
+    def jacobian_cost(self) -> float:
+        """Evaluations a solver's budget charges for one exact Jacobian row (default n_var + 1,
+        the price of forward differences; a problem with cheaper derivatives may say so)."""
+        return float(self.n_var + 1)
+
+    def jacobian(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """∂F/∂x (m, n_var) and ∂G/∂x (m, n_con, n_var) at X (m, n_var), if
+        :attr:`has_jacobian`."""
+        raise NotImplementedError(f"{self.name} has no exact Jacobian")
+
     def check_batch(self, X: np.ndarray, field: str = "X",
                     allow_empty: bool = False) -> np.ndarray:
         """X as a float (m, n_var) array; ValueError naming ``field`` for a bad shape or value."""
@@ -67,8 +82,13 @@ class FunctionProblem(Problem):
     def __init__(self, objective: Callable[[np.ndarray], np.ndarray],
                  constraints: Callable[[np.ndarray], np.ndarray] | None,
                  lower: np.ndarray, upper: np.ndarray, name: str = "function",
-                 n_con: int | None = None) -> None:
+                 n_con: int | None = None,
+                 jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+                 ) -> None:
         self.lower, self.upper = check_box(lower, upper)
+        if jacobian is not None and not callable(jacobian):
+            raise ValueError(f"jacobian must be callable or None, got {jacobian!r}")
+        self._jacobian, self.has_jacobian = jacobian, jacobian is not None
         if not callable(objective):
             raise ValueError(f"objective must be callable, got {objective!r}")
         if constraints is not None and not callable(constraints):
@@ -96,6 +116,17 @@ class FunctionProblem(Problem):
             raise ValueError(f"constraints must map (m, n) to (m, {self.n_con}), got {G.shape}")
         return F, G
 
+    def jacobian(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._jacobian is None:
+            return super().jacobian(X)
+        X = self.check_batch(X)
+        dF, dG = (np.asarray(a, dtype=float) for a in self._jacobian(X))
+        shapes = ((len(X), self.n_var), (len(X), self.n_con, self.n_var))
+        if (dF.shape, dG.shape) != shapes:
+            raise ValueError(f"jacobian must map (m, n) to arrays of shapes {shapes}, got "
+                             f"{dF.shape} and {dG.shape}")
+        return dF, dG
+
 
 def check_box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Validated float copies of box bounds: finite, 1-D, same length, lower < upper."""
@@ -115,7 +146,9 @@ def check_box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 def from_functions(objective: Callable[[np.ndarray], np.ndarray],
                    constraints: Callable[[np.ndarray], np.ndarray] | None,
-                   lower: np.ndarray, upper: np.ndarray, name: str = "function") -> Problem:
+                   lower: np.ndarray, upper: np.ndarray, name: str = "function",
+                   jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+                   ) -> Problem:
     """A :class:`Problem` from vectorised callables.
 
     Args:
@@ -123,5 +156,8 @@ def from_functions(objective: Callable[[np.ndarray], np.ndarray],
         constraints: maps X (m, n) to G (m, k), feasible where G ≤ 0; or None.
         lower, upper: box bounds, shape (n,).
         name: a label for reports.
+        jacobian: optional exact derivatives, X (m, n) → (∂F/∂x (m, n), ∂G/∂x (m, k, n)).
+            Without it, solvers that use derivatives take forward differences (and charge their
+            evaluations); with it, each Jacobian row is charged n + 1 evaluations.
     """
-    return FunctionProblem(objective, constraints, lower, upper, name)
+    return FunctionProblem(objective, constraints, lower, upper, name, jacobian=jacobian)

@@ -52,8 +52,10 @@ class _Peer:
 
         x = np.clip(self._minimise(problem, evaluate, seed), problem.lower, problem.upper)
         F, G = problem.evaluate(x[None, :])
-        v = float(violation(G, tol=self.options["feasibility_tol"])[0])
-        return Result(x=x, f=float(F[0]), violation=v, feasible=v == 0, success=v == 0,
+        v = float(violation(G)[0])
+        feasible = v <= self.options["feasibility_tol"]
+        return Result(x=x, f=float(F[0]), violation=v, feasible=feasible, success=feasible,
+                      maxcv=float(max(0.0, G.max())) if G.size else 0.0,
                       status="max_evaluations", message=f"{self.name}: {count[0]} evaluations",
                       nit=0, nfev=count[0], wall_time=time.perf_counter() - start, seed=seed,
                       solver=self.name)
@@ -80,7 +82,7 @@ class PyswarmsPSO(_Peer):
 
         def cost(X):
             F, G = evaluate(X)
-            return F + self.options["penalty"] * violation(G, tol=self.options["feasibility_tol"])
+            return F + self.options["penalty"] * violation(G)
 
         swarm = pyswarms.single.GlobalBestPSO(
             n_particles=40, dimensions=problem.n_var, bounds=(problem.lower, problem.upper),

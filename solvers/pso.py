@@ -1,10 +1,14 @@
-"""Constrained particle swarm optimisation with an adaptive inertia weight (SPEC §5).
+"""Constrained particle swarm optimisation (SPEC §5) and the additions that make it competitive.
 
 The velocity/position update is a pure function of arrays (:func:`pso_step`); "which point is
-better" is :mod:`solvers.feasibility` (Deb's rules, at an ε-level); :class:`ConstrainedPSO`
-holds the loop:
-batched evaluation of the whole swarm, personal and global bests, the success-rate inertia weight
-of Nickabadi et al. (2011), stagnation handling, budgets and termination.
+better" is :mod:`solvers.feasibility` (Deb's rules, at an ε-level); every problem call goes
+through :class:`~solvers.evaluation.Evaluations` (counted, budgeted, archived);
+:class:`ConstrainedPSO` holds the loop: batched evaluation of the whole swarm, personal and global
+bests, the success-rate inertia weight of Nickabadi et al. (2011), stagnation handling, and —
+beyond the paper, each switchable for the ablation — an ε-level schedule, Gauss–Newton repair of
+infeasible particles, an SQP local search from the best point, and restarts.
+
+``ConstrainedPSO.paper()`` (or ``preset="paper"``) is SPEC §5 exactly, without the additions.
 """
 
 from __future__ import annotations
@@ -15,12 +19,15 @@ import numpy as np
 
 from problems.problem import Problem
 from solvers import options as opt
-from solvers.feasibility import best_index, better, violation, worst_index
+from solvers.evaluation import BudgetExhausted, Evaluations
+from solvers.feasibility import best_index, better, worst_index
+from solvers.local import polish, repair
 from solvers.result import Result
 
 DEFAULTS = {
+    "preset": "default",
     "swarm_size": 40,
-    "max_iterations": 300,
+    "max_iterations": None,
     "max_evaluations": None,
     "max_time": None,
     "c1": 1.49445,
@@ -33,19 +40,41 @@ DEFAULTS = {
     "stagnation_window": 20,
     "reseed_share": 0.2,
     "mutation": True,
+    "adaptive_mutation": True,
     "mutation_scale": 0.1,
     "boundary": "clamp",
     "target": None,
     "stall_window": None,
     "feasibility_tol": 1e-6,
-    "epsilon_control": 0.5,
+    "improvement_tol": 1e-8,
+    "epsilon_control": 0.2,
     "epsilon_exponent": 5.0,
+    "repair": True,
+    "repair_probability": 0.05,
+    "repair_steps": 3,
+    "local_search": True,
+    "local_iterations": 100,
+    "restarts": True,
+    "initial_guess": True,
     "constraint_scale": None,
     "initial_swarm": None,
     "callback": None,
     "progress": False,
     "keep_swarm": False,
 }
+
+PRESETS = {
+    "default": {},
+    "paper": {"adaptive_mutation": False, "improvement_tol": 0.0, "epsilon_control": 0.0,
+              "repair": False, "local_search": False, "restarts": False,
+              "initial_guess": False},
+}
+"""Option sets that ``preset`` selects before the options given: ``"paper"`` is SPEC §5 as the
+paper states it (Deb's rules throughout; on stagnation the worst particle becomes a Gaussian
+mutation of gbest, σ = mutation_scale · width, and a share is re-seeded)."""
+
+DEFAULT_ITERATIONS = 300
+"""Iterations of a run given no budget at all (SPEC §5's T)."""
 
 
 def pso_step(x: np.ndarray, v: np.ndarray, pbest: np.ndarray, gbest: np.ndarray, w: float,
@@ -82,42 +111,75 @@ def inertia_weight(success_rate: float, w_min: float, w_max: float) -> float:
     return w_min + (w_max - w_min) * success_rate
 
 
-class ConstrainedPSO:
-    """Constrained PSO: Deb's rules at an ε-level, adaptive inertia, gbest mutation.
+def epsilon_level(eps0: float, progress: float, control: float, exponent: float) -> float:
+    """ε = ε₀ (1 − p/T_c)^cp while the budget share used p is below T_c, 0 after (Takahama and
+    Sakai's ε-level control)."""
+    if progress >= control or eps0 == 0.0:
+        return 0.0
+    return eps0 * (1.0 - progress / control) ** exponent
 
-    ``ConstrainedPSO(**options).solve(problem, seed=...)``.
+
+class ConstrainedPSO:
+    """Constrained PSO: Deb's rules at an ε-level, adaptive inertia, gbest mutation, and
+    derivative-based repair and local search.
+
+    ``ConstrainedPSO(**options).solve(problem, seed=...)``; ``ConstrainedPSO.paper()`` for SPEC
+    §5's method alone.
 
     Options (defaults in brackets):
-        swarm_size [40]; max_iterations [300]; max_evaluations [None]; max_time [None] (s);
-        c1, c2 [1.49445]; w_min [0.4], w_max [0.9]; v_max [0.2] (share of the box width);
+        preset [``"default"``; ``"paper"``: see :data:`PRESETS`; the options given override it].
+        Budgets: max_iterations, max_evaluations, max_time (s) [None]; only those given apply,
+        and without any the run has 300 iterations. An evaluation budget is used to within one
+        swarm evaluation and charges derivatives too (see
+        :class:`~solvers.evaluation.Evaluations`); it may not be below swarm_size.
+        swarm_size [40]; c1, c2 [1.49445]; w_min [0.4], w_max [0.9]; v_max [0.2] (share of the
+        box width); boundary [``"clamp"`` or ``"reflect"``].
         constraint_handling [``"feasibility"``: Deb's rules at an ε-level; ``"penalty"``:
-        F + penalty_factor·V]; penalty_factor [1e6]; epsilon_control [0.5] (ε starts at the
-        20th-percentile violation of the initial swarm and decays to 0 over this share of the
-        iteration budget; 0 gives plain Deb's rules throughout); epsilon_exponent [5]
-        (ε(t) = ε₀(1 − t/T_c)^exponent); mutation [True] (every iteration the worst particle
-        becomes gbest plus a Gaussian step: σ² times the pbests' covariance, plus a floor of
-        (mutation_scale [0.1] · σ · 1e-3 · width)², σ set by the 1/5 success rule);
-        stagnation_window [20] (after this many iterations without a better gbest, a share
-        reseed_share [0.2] of the particles is re-seeded uniformly, keeping their pbests);
-        boundary [``"clamp"`` or ``"reflect"``]; target [None] (stop once a feasible
-        f ≤ target); stall_window [None] (stop after this many iterations without a better
-        gbest); feasibility_tol [1e-6]
-        (V at or below it counts as feasible); constraint_scale [None] (per-constraint
-        divisors s_i of the violation); initial_swarm [None] (rows of starting points, the rest
-        drawn uniformly); callback [None] (called with an intermediate Result after every
-        iteration; returning True stops the run); progress [False] (a tqdm bar); keep_swarm
-        [False] (store every particle's f and V per iteration in the history).
+        particles compare by F + penalty_factor·V]; penalty_factor [1e6]; constraint_scale
+        [None] (per-constraint divisors s_i of G). Either way the returned point is the best
+        evaluated point by Deb's rules on the raw V: never an infeasible point when a feasible
+        one was evaluated. feasibility_tol [1e-6] decides only what is *reported* feasible.
+        epsilon_control [0.2] (ε starts at the 20th-percentile violation of the initial swarm
+        and decays to 0 over this share of the budget; 0: plain Deb's rules throughout);
+        epsilon_exponent [5].
+        mutation [True]: adaptive_mutation [True] makes the worst particle, every iteration,
+        gbest plus a Gaussian step (σ² times the pbests' covariance plus a floor of
+        (mutation_scale [0.1]·σ·1e-3·width)², σ by the 1/5 success rule); False (the paper)
+        does it only on stagnation, with σ = mutation_scale · width.
+        stagnation_window [20]: gbest not better (by more than improvement_tol [1e-8] ·
+        max(1, |f|)) for this many iterations is stagnation; then the local search runs from the
+        best point if it has not yet; if that brings nothing and restarts [True], the whole
+        swarm is drawn anew (the archive is kept); otherwise a share reseed_share [0.2] of the
+        particles is re-seeded uniformly, keeping their pbests.
+        repair [True]: each infeasible particle, with probability repair_probability [0.05]
+        per iteration, takes up to repair_steps [3] Gauss–Newton steps Δx = −J⁺ΔC on its
+        violated constraints. local_search [True]: SLSQP, at most local_iterations [100]
+        iterations. Both use the problem's exact Jacobian if it has one, else forward
+        differences; every evaluation is charged.
+        initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
+        swarm. initial_swarm [None] (rows of starting points, the rest drawn uniformly).
+        target [None] (stop once a feasible f ≤ target); stall_window [None] (stop after this
+        many iterations without a better gbest); callback [None] (called with an intermediate
+        Result after every iteration; returning True stops the run); progress [False] (a tqdm
+        bar); keep_swarm [False] (store every particle's f and V per iteration).
     """
 
     name = "pso"
 
     def __init__(self, **options) -> None:
-        o = opt.merge("ConstrainedPSO", DEFAULTS, options)
+        preset = options.get("preset", "default")
+        opt.choice("preset", preset, tuple(PRESETS))
+        o = opt.merge("ConstrainedPSO", DEFAULTS, {**PRESETS[preset], **options})
+        if preset != "default":
+            self.name = f"pso-{preset}"
         opt.integer("swarm_size", o["swarm_size"], 2)
-        opt.integer("max_iterations", o["max_iterations"], 1)
+        opt.integer("max_iterations", o["max_iterations"], 1, optional=True)
         opt.integer("max_evaluations", o["max_evaluations"], 1, optional=True)
+        if o["max_evaluations"] is not None and o["max_evaluations"] < o["swarm_size"]:
+            raise ValueError(f"option max_evaluations ({o['max_evaluations']}) is below one "
+                             f"swarm evaluation (swarm_size {o['swarm_size']})")
         opt.number("max_time", o["max_time"], optional=True)
-        for name in ("c1", "c2", "penalty_factor", "mutation_scale"):
+        for name in ("c1", "c2", "penalty_factor", "mutation_scale", "improvement_tol"):
             opt.number(name, o[name], strict=False)
         opt.number("w_min", o["w_min"], strict=False)
         opt.number("w_max", o["w_max"], strict=False)
@@ -134,232 +196,301 @@ class ConstrainedPSO:
         opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
         opt.number("epsilon_control", o["epsilon_control"], strict=False, maximum=1.0)
         opt.number("epsilon_exponent", o["epsilon_exponent"], strict=False)
+        opt.number("repair_probability", o["repair_probability"], strict=False, maximum=1.0)
+        opt.integer("repair_steps", o["repair_steps"], 1)
+        opt.integer("local_iterations", o["local_iterations"], 1)
+        for name in ("mutation", "adaptive_mutation", "repair", "local_search", "restarts",
+                     "initial_guess", "progress", "keep_swarm"):
+            if not isinstance(o[name], bool):
+                raise ValueError(f"option {name} must be True or False, got {o[name]!r}")
         if o["callback"] is not None and not callable(o["callback"]):
             raise ValueError(f"option callback must be callable, got {o['callback']!r}")
+        if all(o[k] is None for k in ("max_iterations", "max_evaluations", "max_time")):
+            o["max_iterations"] = DEFAULT_ITERATIONS
         self.options = o
+
+    @classmethod
+    def paper(cls, **options) -> ConstrainedPSO:
+        """SPEC §5's method as the paper states it (``preset="paper"``), with ``options``."""
+        return cls(**{**options, "preset": "paper"})
 
     def solve(self, problem: Problem, seed: int | None = None) -> Result:
         """Minimise ``problem`` from a swarm drawn with ``np.random.default_rng(seed)``."""
-        o = self.options
-        lower, upper = problem.lower, problem.upper
-        n, size = problem.n_var, o["swarm_size"]
-        scale = self._scale(problem)
-        x0 = self._initial_swarm(problem)
-        rng = np.random.default_rng(seed)
-        start = time.perf_counter()
-        v_max = o["v_max"] * (upper - lower)
-        x = rng.uniform(lower, upper, size=(size, n))
-        if x0 is not None:
-            x[: len(x0)] = x0
-        v = rng.uniform(-1.0, 1.0, size=(size, n)) * 0.1 * v_max
+        run = _Run(self, problem, seed)
+        return run.result(run.loop())
 
-        def evaluate(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            """Objective and violation as compared: non-finite values rank last; in the
-            penalty mode every point is compared by F + penalty_factor·V alone."""
-            F, V = self._measure(problem, points, scale)
-            if o["constraint_handling"] == "penalty":
-                return F + o["penalty_factor"] * V, np.zeros_like(V)
-            return F, V
 
-        f, viol = evaluate(x)
-        nfev = size
-        p_x, p_f, p_v = x.copy(), f.copy(), viol.copy()
-        best = Archive(x, f, viol)
-        eps0 = float(np.quantile(viol, 0.2)) if o["epsilon_control"] > 0 else 0.0
-        horizon = o["epsilon_control"] * self._iteration_budget()
-        eps = eps0
-        g = best_index(p_f, p_v, eps)
-        g_f, g_v = p_f[g], p_v[g]
-        w, sigma = o["w_max"], 1.0  # sigma: scale of the gbest mutation (1/5 success rule)
-        history: dict[str, list] = {k: [] for k in ("f", "violation", "w", "success_rate",
-                                                     "epsilon", "nfev")}
+class _Run:
+    """The state of one solve: swarm, bests, counters, history."""
+
+    def __init__(self, pso: ConstrainedPSO, problem: Problem, seed: int | None) -> None:
+        self.o = o = pso.options
+        self.pso, self.problem, self.seed = pso, problem, seed
+        self.lower, self.upper = problem.lower, problem.upper
+        self.size, self.n = o["swarm_size"], problem.n_var
+        scale = _scale(o["constraint_scale"], problem)
+        self.x0 = _initial_swarm(o["initial_swarm"], problem, self.size)
+        if o["initial_guess"] and hasattr(problem, "default_guess"):
+            guess = np.clip(problem.default_guess(), self.lower, self.upper)[None, :]
+            self.x0 = guess if self.x0 is None else np.vstack([self.x0, guess])[: self.size]
+        self.rng = np.random.default_rng(seed)
+        self.start = time.perf_counter()
+        self.ev = Evaluations(problem, scale, o["max_evaluations"], o["max_time"], self.start)
+        self.v_max = o["v_max"] * (self.upper - self.lower)
+        self.nit, self.eps, self.w, self.rate, self.sigma = 0, 0.0, o["w_max"], 0.0, 1.0
+        self.since_better, self.polished = 0, None
+        keys = ("f", "violation", "w", "success_rate", "epsilon", "nfev", "njev")
+        self.history: dict[str, list] = {k: [] for k in keys}
         if o["keep_swarm"]:
-            history.update(swarm_f=[], swarm_violation=[])
-        since_better, nit, status = 0, 0, "max_iterations"
+            self.history.update(swarm_f=[], swarm_violation=[])
+
+    # -- evaluation as compared -------------------------------------------------------------
+
+    def evaluate(self, X: np.ndarray, charge: bool = True) -> tuple[np.ndarray, np.ndarray,
+                                                                    np.ndarray]:
+        """F, V, G as the swarm compares them (penalty mode: F + penalty·V with V = 0)."""
+        F, V, G = self.ev.evaluate(X, charge)
+        return self.compared(F, V), (V if self.o["constraint_handling"] == "feasibility"
+                                     else np.zeros_like(V)), G
+
+    def compared(self, F: np.ndarray, V: np.ndarray) -> np.ndarray:
+        if self.o["constraint_handling"] == "penalty":
+            return F + self.o["penalty_factor"] * V
+        return F
+
+    def progress(self) -> float:
+        """Share of the tightest budget used."""
+        o, shares = self.o, []
+        if o["max_iterations"] is not None:
+            shares.append(self.nit / o["max_iterations"])
+        if o["max_evaluations"] is not None:
+            shares.append(self.ev.cost / o["max_evaluations"])
+        if o["max_time"] is not None:
+            shares.append(self.ev.elapsed() / o["max_time"])
+        return max(shares)
+
+    # -- the swarm ---------------------------------------------------------------------------
+
+    def draw(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        x = self.rng.uniform(self.lower, self.upper, size=(count, self.n))
+        v = self.rng.uniform(-1.0, 1.0, size=(count, self.n)) * 0.1 * self.v_max
+        return x, v
+
+    def start_swarm(self, first: bool) -> None:
+        self.x, self.v = self.draw(self.size)
+        if first and self.x0 is not None:
+            self.x[: len(self.x0)] = self.x0
+        self.f, self.viol, self.G = self.evaluate(self.x, charge=not first)
+        self.p_x, self.p_f, self.p_v = self.x.copy(), self.f.copy(), self.viol.copy()
+        if first:
+            self.eps0 = (float(np.quantile(self.viol[np.isfinite(self.viol)], 0.2))
+                         if self.o["epsilon_control"] > 0 and np.isfinite(self.viol).any()
+                         else 0.0)
+            self.eps = self.eps0
+        self.g = best_index(self.p_f, self.p_v, self.eps)
+        self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
+        self.sigma, self.since_better = 1.0, 0
+
+    def loop(self) -> str:
+        o = self.o
         bar = self._progress_bar()
         try:
+            self.start_swarm(first=True)
             while True:
-                if o["max_evaluations"] is not None and nfev + size > o["max_evaluations"]:
-                    status = "max_evaluations"
-                    break
-                if o["max_time"] is not None and time.perf_counter() - start >= o["max_time"]:
-                    status = "max_time"
-                    break
-                if nit >= o["max_iterations"]:
-                    break
-                r1, r2 = rng.random((size, n)), rng.random((size, n))
-                x, v = pso_step(x, v, p_x, p_x[g], w, o["c1"], o["c2"], r1, r2, v_max)
-                x, v = keep_in_box(x, v, lower, upper, o["boundary"])
-                f, viol = evaluate(x)
-                nfev += size
-                nit += 1
-                best.offer(x, f, viol)
-                eps = epsilon_level(eps0, nit, horizon, o["epsilon_exponent"])
-                improved = better(f, viol, p_f, p_v, eps)
-                p_x[improved], p_f[improved], p_v[improved] = x[improved], f[improved], \
-                    viol[improved]
-                rate = float(improved.mean())
-                w = inertia_weight(rate, o["w_min"], o["w_max"])
-                g = best_index(p_f, p_v, eps)
-                if better(p_f[g], p_v[g], g_f, g_v, eps):
-                    since_better = 0
-                else:
-                    since_better += 1
-                g_f, g_v = p_f[g], p_v[g]
-                if o["mutation"]:
-                    reseed = since_better > 0 and since_better % o["stagnation_window"] == 0
-                    changed, x, v = self._stagnation(rng, x, v, f, viol, p_x, p_x[g].copy(),
-                                                     sigma, lower, upper, reseed, eps)
-                    f_new, v_new = evaluate(x[changed])
-                    nfev += len(changed)
-                    best.offer(x[changed], f_new, v_new)
-                    f[changed], viol[changed] = f_new, v_new
-                    gain = better(f_new, v_new, p_f[changed], p_v[changed], eps)
-                    idx = changed[gain]
-                    p_x[idx], p_f[idx], p_v[idx] = x[idx], f_new[gain], v_new[gain]
-                    won = bool(better(f_new[0], v_new[0], g_f, g_v, eps))
-                    sigma = float(np.clip(sigma * (2.0 if won else 0.85), 1e-8, 10.0))
-                    g = best_index(p_f, p_v, eps)
-                    g_f, g_v = p_f[g], p_v[g]
-                for key, value in (("f", best.f), ("violation", best.v), ("w", w),
-                                   ("success_rate", rate), ("epsilon", eps), ("nfev", nfev)):
-                    history[key].append(value)
-                if o["keep_swarm"]:
-                    history["swarm_f"].append(f.copy())
-                    history["swarm_violation"].append(viol.copy())
+                if self.ev.remaining() < self.size:
+                    return "max_evaluations"
+                if o["max_time"] is not None and self.ev.elapsed() >= o["max_time"]:
+                    return "max_time"
+                if o["max_iterations"] is not None and self.nit >= o["max_iterations"]:
+                    return "max_iterations"
+                self.iterate()
+                self.record()
                 if bar is not None:
                     bar.update(1)
-                    bar.set_postfix(f=f"{best.f:.6g}", V=f"{best.v:.2g}")
-                if o["target"] is not None and best.v == 0 and best.f <= o["target"]:
-                    status = "target"
-                    break
-                if o["stall_window"] is not None and since_better >= o["stall_window"]:
-                    status = "stall"
-                    break
-                if o["callback"] is not None and o["callback"](self._result(
-                        best, "running", nit, nfev, start, seed, history)):
-                    status = "callback"
-                    break
+                    bar.set_postfix(f=f"{self.ev.archive.f:.6g}", V=f"{self.ev.archive.v:.2g}")
+                a = self.ev.archive
+                if o["target"] is not None and a.v == 0 and a.f <= o["target"]:
+                    return "target"
+                if o["stall_window"] is not None and self.since_better >= o["stall_window"]:
+                    return "stall"
+                if o["callback"] is not None and o["callback"](self.result("running")):
+                    return "callback"
+        except BudgetExhausted as stop:
+            return stop.status
         except KeyboardInterrupt:
-            status = "interrupted"
+            return "interrupted"
         finally:
             if bar is not None:
                 bar.close()
-        if o["constraint_handling"] == "penalty":  # report the true F and V of the best point
-            best.f, best.v = (float(a[0]) for a in self._measure(problem, best.x[None, :],
-                                                                   scale))
-            nfev += 1
-        return self._result(best, status, nit, nfev, start, seed, history)
 
-    def _measure(self, problem: Problem, points: np.ndarray,
-                 scale: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """F and V of points; non-finite values become inf (they rank last)."""
-        F, G = problem.evaluate(points)
-        V = violation(G, scale, self.options["feasibility_tol"])
-        bad = ~np.isfinite(F) | ~np.isfinite(V)
-        return np.where(bad, np.inf, F), np.where(bad, np.inf, V)
+    def iterate(self) -> None:
+        """One iteration: move, evaluate, repair, update the bests, mutate, handle stagnation."""
+        o, rng = self.o, self.rng
+        r1, r2 = rng.random((self.size, self.n)), rng.random((self.size, self.n))
+        x, v = pso_step(self.x, self.v, self.p_x, self.p_x[self.g], self.w, o["c1"], o["c2"],
+                        r1, r2, self.v_max)
+        self.x, self.v = keep_in_box(x, v, self.lower, self.upper, o["boundary"])
+        self.f, self.viol, self.G = self.evaluate(self.x)
+        self.nit += 1
+        if o["repair"] and o["constraint_handling"] == "feasibility":
+            chosen = np.flatnonzero((self.viol > 0) & (rng.random(self.size)
+                                                        < o["repair_probability"]))
+            if chosen.size:
+                X, F, V, G = repair(self.ev, self.x[chosen], self.f[chosen], self.viol[chosen],
+                                    self.G[chosen], o["repair_steps"], self.lower, self.upper)
+                self.x[chosen], self.f[chosen], self.viol[chosen], self.G[chosen] = X, F, V, G
+        self.eps = epsilon_level(self.eps0, self.progress(), o["epsilon_control"],
+                                 o["epsilon_exponent"])
+        improved = better(self.f, self.viol, self.p_f, self.p_v, self.eps)
+        self.p_x[improved], self.p_f[improved], self.p_v[improved] = \
+            self.x[improved], self.f[improved], self.viol[improved]
+        self.rate = float(improved.mean())
+        self.w = inertia_weight(self.rate, o["w_min"], o["w_max"])
+        self.update_gbest()
+        if o["mutation"] and o["adaptive_mutation"]:
+            self.mutate(adaptive=True)
+        if self.since_better > 0 and self.since_better % o["stagnation_window"] == 0:
+            self.stagnation()
 
-    def _iteration_budget(self) -> int:
-        """Iterations the budgets allow (iterations and evaluations; time is not known)."""
-        o = self.options
-        total = o["max_iterations"]
-        if o["max_evaluations"] is not None:
-            total = min(total, o["max_evaluations"] // o["swarm_size"])
-        return max(int(total), 1)
+    def update_gbest(self) -> None:
+        """gbest among the pbests; stagnation counts iterations without a gbest better by more
+        than improvement_tol · max(1, |f|)."""
+        g = best_index(self.p_f, self.p_v, self.eps)
+        f, v = self.p_f[g], self.p_v[g]
+        tol = self.o["improvement_tol"] * max(1.0, abs(self.g_f)) if np.isfinite(self.g_f) \
+            else 0.0
+        if better(f, v, self.g_f, self.g_v, self.eps) and (
+                v < self.g_v and self.g_v > self.eps or f < self.g_f - tol):
+            self.since_better = 0
+        else:
+            self.since_better += 1
+        self.g, self.g_f, self.g_v = g, f, v
 
-    def _stagnation(self, rng, x, v, f, viol, p_x, g_x, sigma, lower, upper, reseed, eps):
-        """Every iteration the worst particle becomes a Gaussian mutation of gbest (after
-        Nickabadi et al.'s AIWPSO); when gbest has stagnated for a window, a share of the others
-        is re-seeded uniformly too (pbests kept).
+    def replace(self, idx: np.ndarray, x: np.ndarray) -> None:
+        """Particles idx move to x (velocity 0), evaluated; their pbests improve if beaten."""
+        self.x[idx], self.v[idx] = x, 0.0
+        f, viol, G = self.evaluate(x)
+        self.f[idx], self.viol[idx], self.G[idx] = f, viol, G
+        gain = better(f, viol, self.p_f[idx], self.p_v[idx], self.eps)
+        j = idx[gain]
+        self.p_x[j], self.p_f[j], self.p_v[j] = x[gain], f[gain], viol[gain]
 
-        The mutation's covariance is σ² times that of the pbests (they gather along the feasible
-        set around gbest, so steps follow its shape) plus (mutation_scale · σ · 1e-3 · width)²
-        on the diagonal so it never collapses. Returns the changed indices (the mutant first).
-        """
-        o = self.options
-        x, v = x.copy(), v.copy()
-        worst = worst_index(f, viol, eps)
-        width = upper - lower
-        floor = (o["mutation_scale"] * 1e-3 * width) ** 2
-        cov = np.atleast_2d(np.cov(p_x, rowvar=False)) + np.diag(floor)
-        step = np.linalg.cholesky(cov) @ rng.normal(size=g_x.size)
-        x[worst] = np.clip(g_x + sigma * step, lower, upper)
-        v[worst] = 0.0
-        changed = [worst]
-        if reseed:
-            others = np.delete(np.arange(len(x)), worst)
-            count = int(round(o["reseed_share"] * len(others)))
-            chosen = rng.choice(others, size=count, replace=False)
-            x[chosen] = rng.uniform(lower, upper, size=(count, x.shape[1]))
-            v[chosen] = 0.0
-            changed += list(chosen)
-        return np.array(changed), x, v
+    def mutate(self, adaptive: bool) -> None:
+        """The worst particle becomes a Gaussian mutation of gbest (after Nickabadi et al.'s
+        AIWPSO). Adaptive: the covariance is σ² times that of the pbests (they gather along the
+        feasible set around gbest, so steps follow its shape) plus (mutation_scale·σ·1e-3·width)²
+        on the diagonal; σ follows the 1/5 success rule. Otherwise σ = mutation_scale · width."""
+        o, rng = self.o, self.rng
+        width = self.upper - self.lower
+        worst = worst_index(self.f, self.viol, self.eps)
+        g_x = self.p_x[self.g].copy()
+        if adaptive:
+            floor = (o["mutation_scale"] * 1e-3 * width) ** 2
+            cov = np.atleast_2d(np.cov(self.p_x, rowvar=False)) + np.diag(floor)
+            step = self.sigma * (np.linalg.cholesky(cov) @ rng.normal(size=self.n))
+        else:
+            step = o["mutation_scale"] * width * rng.normal(size=self.n)
+        self.replace(np.array([worst]), np.clip(g_x + step, self.lower, self.upper)[None, :])
+        if adaptive:
+            won = bool(better(self.f[worst], self.viol[worst], self.g_f, self.g_v, self.eps))
+            self.sigma = float(np.clip(self.sigma * (2.0 if won else 0.85), 1e-8, 10.0))
+        self.g = best_index(self.p_f, self.p_v, self.eps)
+        self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
 
-    def _scale(self, problem: Problem) -> np.ndarray | None:
-        s = self.options["constraint_scale"]
-        if s is None:
-            return None
-        s = np.broadcast_to(np.asarray(s, dtype=float), (problem.n_con,))
-        if not np.all(np.isfinite(s) & (s > 0)):
-            raise ValueError(f"option constraint_scale must be positive and finite, got {s!r}")
-        return s
+    def stagnation(self) -> None:
+        """Local search from the best point (once per point); if it gains nothing, a restart;
+        without either, the paper's rule: mutate the worst, re-seed a share."""
+        o, a = self.o, self.ev.archive
+        if o["local_search"] and (self.polished is None or not np.array_equal(self.polished,
+                                                                                a.x)):
+            before = (a.f, a.v)
+            start = a.x.copy()
+            polish(self.ev, start, self.lower, self.upper, o["local_iterations"])
+            self.polished = a.x.copy()
+            if better(a.f, a.v, *before):
+                worst = worst_index(self.f, self.viol, self.eps)
+                self.replace(np.array([worst]), a.x[None, :])
+                self.g = best_index(self.p_f, self.p_v, self.eps)
+                self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
+                self.since_better = 0
+                return
+        if o["restarts"]:
+            self.start_swarm(first=False)
+            self.polished = self.ev.archive.x.copy()
+            return
+        if o["mutation"] and not o["adaptive_mutation"]:
+            self.mutate(adaptive=False)
+        worst = worst_index(self.f, self.viol, self.eps)
+        others = np.delete(np.arange(self.size), worst)
+        count = int(round(o["reseed_share"] * len(others)))
+        if count:
+            chosen = self.rng.choice(others, size=count, replace=False)
+            self.replace(chosen, self.rng.uniform(self.lower, self.upper, (count, self.n)))
+            self.g = best_index(self.p_f, self.p_v, self.eps)
+            self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
 
-    def _initial_swarm(self, problem: Problem) -> np.ndarray | None:
-        x0 = self.options["initial_swarm"]
-        if x0 is None:
-            return None
-        x0 = problem.check_batch(x0, "initial_swarm")
-        if len(x0) > self.options["swarm_size"]:
-            raise ValueError(f"option initial_swarm has {len(x0)} rows, more than swarm_size "
-                             f"{self.options['swarm_size']}")
-        if np.any(x0 < problem.lower) or np.any(x0 > problem.upper):
-            raise ValueError("option initial_swarm has points outside the problem's box")
-        return x0
+    # -- reporting ---------------------------------------------------------------------------
+
+    def record(self) -> None:
+        a, h = self.ev.archive, self.history
+        for key, value in (("f", a.f), ("violation", a.v), ("w", self.w),
+                           ("success_rate", self.rate), ("epsilon", self.eps),
+                           ("nfev", self.ev.nfev), ("njev", self.ev.njev)):
+            h[key].append(value)
+        if self.o["keep_swarm"]:
+            h["swarm_f"].append(self.f.copy())
+            h["swarm_violation"].append(self.viol.copy())
 
     def _progress_bar(self):
-        if not self.options["progress"]:
+        o = self.o
+        if not o["progress"]:
             return None
         from tqdm.auto import tqdm
 
-        total = self.options["max_iterations"]
-        if self.options["max_evaluations"] is not None:
-            total = min(total, self.options["max_evaluations"] // self.options["swarm_size"])
-        return tqdm(total=total, desc=self.name, unit="it", leave=False)
+        totals = [t for t in (o["max_iterations"], o["max_evaluations"] and
+                              o["max_evaluations"] // self.size) if t]
+        return tqdm(total=min(totals) if totals else None, desc=self.pso.name, unit="it",
+                    leave=False)
 
-    def _result(self, best: Archive, status: str, nit: int, nfev: int, start: float, seed,
-                history: dict) -> Result:
-        feasible = bool(best.v == 0)
+    def result(self, status: str) -> Result:
+        a, o = self.ev.archive, self.o
+        feasible = bool(a.v <= o["feasibility_tol"])
         messages = {"max_iterations": "iteration budget used", "max_evaluations":
                     "evaluation budget used", "max_time": "time budget used",
                     "target": "target reached", "stall": "no improvement over the stall window",
                     "callback": "stopped by the callback", "interrupted": "interrupted",
                     "running": "running"}
-        message = messages[status] + ("" if feasible else f"; best point infeasible "
-                                      f"(violation {best.v:.3g})")
-        return Result(x=best.x.copy(), f=float(best.f), violation=float(best.v),
-                      feasible=feasible,
+        message = messages[status] + ("" if a.v == 0 else f"; best point infeasible "
+                                      f"(violation {a.v:.3g}, largest {a.maxcv:.3g})")
+        return Result(x=a.x.copy(), f=float(a.f), violation=float(a.v), feasible=feasible,
                       success=feasible and status not in ("interrupted", "running"),
-                      status=status, message=message, nit=nit, nfev=nfev,
-                      wall_time=time.perf_counter() - start, seed=seed, solver=self.name,
-                      history={k: np.array(h) for k, h in history.items()})
+                      status=status, message=message, nit=self.nit, nfev=self.ev.nfev,
+                      wall_time=time.perf_counter() - self.start, seed=self.seed,
+                      solver=self.pso.name,
+                      history={k: np.array(h) for k, h in self.history.items()},
+                      maxcv=a.maxcv, njev=self.ev.njev)
 
 
-class Archive:
-    """The best point evaluated so far under Deb's rules (ε = 0): what a run returns."""
+def _scale(s, problem: Problem) -> np.ndarray | None:
+    if s is None:
+        return None
+    s = np.asarray(s, dtype=float)
+    if s.ndim > 1 or (s.ndim == 1 and s.size != problem.n_con):
+        raise ValueError(f"option constraint_scale must be a number or have {problem.n_con} "
+                         f"entries, got shape {s.shape}")
+    s = np.broadcast_to(s, (problem.n_con,))
+    if not np.all(np.isfinite(s) & (s > 0)):
+        raise ValueError(f"option constraint_scale must be positive and finite, got {s!r}")
+    return s
 
-    def __init__(self, x: np.ndarray, f: np.ndarray, v: np.ndarray) -> None:
-        i = best_index(f, v)
-        self.x, self.f, self.v = x[i].copy(), float(f[i]), float(v[i])
 
-    def offer(self, x: np.ndarray, f: np.ndarray, v: np.ndarray) -> None:
-        """Keep the best of a batch if it beats the archived point."""
-        i = best_index(f, v)
-        if better(f[i], v[i], self.f, self.v):
-            self.x, self.f, self.v = x[i].copy(), float(f[i]), float(v[i])
-
-
-def epsilon_level(eps0: float, t: int, horizon: float, exponent: float) -> float:
-    """ε(t) = ε₀ (1 − t/T_c)^cp before T_c, 0 after (Takahama and Sakai's ε-level control)."""
-    if t >= horizon or eps0 == 0.0:
-        return 0.0
-    return eps0 * (1.0 - t / horizon) ** exponent
+def _initial_swarm(x0, problem: Problem, size: int) -> np.ndarray | None:
+    if x0 is None:
+        return None
+    x0 = problem.check_batch(x0, "initial_swarm")
+    if len(x0) > size:
+        raise ValueError(f"option initial_swarm has {len(x0)} rows, more than swarm_size "
+                         f"{size}")
+    if np.any(x0 < problem.lower) or np.any(x0 > problem.upper):
+        raise ValueError("option initial_swarm has points outside the problem's box")
+    return x0

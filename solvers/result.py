@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,7 +15,8 @@ class Result:
     Attributes:
         x: best point found, shape (n_var,).
         f: its objective F.
-        violation: its total scaled constraint violation V (0 when feasible).
+        violation: its total scaled constraint violation V = Σ max(0, g_i/s_i) (0 when every
+            constraint holds without slack).
         feasible: V ≤ the solver's feasibility tolerance.
         success: the solver ended normally and ``x`` is feasible (False whenever it is not).
         status: a short code: ``"max_iterations"``, ``"max_evaluations"``, ``"max_time"``,
@@ -29,6 +31,9 @@ class Result:
             ``success_rate``, ``nfev`` for the PSO; ``f`` (the NLP objective) and ``inf_pr``
             (primal infeasibility) per IPOPT iteration of the best start for IPOPT).
         info: solver-specific extras (IPOPT statistics, the stages of a hybrid run).
+        maxcv: its largest scaled violation max(0, max_i g_i/s_i), as scipy's ``maxcv`` (NaN
+            where a solver does not report it).
+        njev: exact Jacobian evaluations (rows), counted apart from ``nfev``.
     """
 
     x: np.ndarray
@@ -45,6 +50,8 @@ class Result:
     solver: str
     history: dict[str, np.ndarray] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    maxcv: float = math.nan
+    njev: int = 0
 
     def __repr__(self) -> str:
         return (f"Result(solver={self.solver!r}, f={self.f:.6g}, violation={self.violation:.3g}, "

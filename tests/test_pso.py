@@ -83,17 +83,6 @@ def test_inertia_weight_follows_the_success_rate():
     assert h["success_rate"][0] > h["success_rate"][-20:].mean()  # fewer successes later
 
 
-def test_stagnation_reseeds_after_the_window():
-    flat = problems.from_functions(lambda X: np.zeros(len(X)), None, [0.0] * 2, [1.0] * 2)
-    r = ConstrainedPSO(max_iterations=70, swarm_size=10, stagnation_window=20,
-                       reseed_share=0.2).solve(flat, seed=0)
-    per_iteration = np.diff(np.concatenate([[10], r.history["nfev"]]))
-    # every iteration: the swarm and one mutant of gbest; at 20, 40, 60 also 2 re-seeded
-    reseeds = np.flatnonzero(per_iteration == 10 + 1 + 2) + 1
-    np.testing.assert_array_equal(reseeds, [20, 40, 60])
-    assert set(per_iteration) == {11, 13}
-
-
 def test_same_seed_same_history_and_callback_stops():
     p = BENCHMARKS["g06"].problem()
     a = ConstrainedPSO(max_iterations=120).solve(p, seed=42)
@@ -110,13 +99,11 @@ def test_same_seed_same_history_and_callback_stops():
     np.testing.assert_array_equal(r.history["f"], a.history["f"][:7])
 
 
-def test_budgets_and_stopping_rules():
+def test_stopping_rules():
     p = sphere()
-    r = ConstrainedPSO(max_iterations=10**6, max_evaluations=2000).solve(p, seed=0)
-    assert r.status == "max_evaluations" and r.nfev <= 2000
-    r = ConstrainedPSO(max_iterations=10**6, max_time=0.3).solve(p, seed=0)
+    r = ConstrainedPSO(max_time=0.3).solve(p, seed=0)
     assert r.status == "max_time" and 0.3 <= r.wall_time < 2.0
-    r = ConstrainedPSO(max_iterations=10**6, target=0.0401).solve(p, seed=0)
+    r = ConstrainedPSO(target=0.0401).solve(p, seed=0)
     assert r.status == "target" and r.f <= 0.0401 and r.feasible
     flat = problems.from_functions(lambda X: np.zeros(len(X)), None, [0.0], [1.0])
     r = ConstrainedPSO(max_iterations=10**6, stall_window=15).solve(flat, seed=0)
@@ -139,12 +126,11 @@ def test_infeasible_problem_is_reported_infeasible():
     assert r.violation == pytest.approx(1.0) and "infeasible" in r.message
 
 
-@pytest.mark.parametrize("name", ["g06", "g08", "g24", "welded_beam"])
+@pytest.mark.parametrize("name", ["g04", "g06", "g08", "g11", "g24", "welded_beam"])
 def test_benchmark_subset(name):
     bench = BENCHMARKS[name]
-    budget = 200_000 if name == "welded_beam" else 40_000
     for seed in range(2):
-        r = ConstrainedPSO(max_iterations=10**6, max_evaluations=budget).solve(
+        r = ConstrainedPSO(max_evaluations=100_000, target=bench.f_star + 1e-5).solve(
             bench.problem(), seed=seed)
         assert bench.solved(r.x), (seed, r.f, bench.f_star)
 
@@ -157,7 +143,8 @@ def test_bad_options():
              ({"v_max": 0.0}, "v_max"), ({"constraint_handling": "death"},
                                          "constraint_handling"),
              ({"c1": float("nan")}, "c1"), ({"max_time": -1.0}, "max_time"),
-             ({"callback": 3}, "callback")]
+             ({"callback": 3}, "callback"), ({"repair": "yes"}, "repair"),
+             ({"preset": "fast"}, "preset"), ({"max_evaluations": 39}, "max_evaluations.*39")]
     for options, message in cases:
         with pytest.raises(ValueError, match=message):
             ConstrainedPSO(**options)

@@ -1,0 +1,90 @@
+"""Derivative-based steps inside the swarm: Gauss–Newton repair of infeasible points and a local
+SQP search (scipy's SLSQP) around the best point. Both go through
+:class:`~solvers.evaluation.Evaluations`, so every call is charged and archived.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+
+from solvers.evaluation import BudgetExhausted, Evaluations
+
+MARGIN = 1e-10
+"""Repair and local search aim this far inside each violated or active constraint (scaled
+units), so that what they return is strictly feasible, not feasible up to round-off."""
+
+
+def repair_step(G: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Δx = −J_v⁺ (G_v + margin) on the violated rows v of G (k,), J (k, n), and on the rows
+    already at the margin (so the step does not push them out): the least-norm Gauss–Newton
+    step onto those constraints (Takahama and Sakai's gradient-based mutation)."""
+    v = G > -2 * MARGIN
+    if not (G > 0).any() or not np.all(np.isfinite(J[v])):
+        return np.zeros(J.shape[1])
+    return -np.linalg.pinv(J[v]) @ (G[v] + MARGIN)
+
+
+def repair(ev: Evaluations, X: np.ndarray, F: np.ndarray, V: np.ndarray, G: np.ndarray,
+           steps: int, lower: np.ndarray, upper: np.ndarray):
+    """Up to ``steps`` trials of a Gauss–Newton step for each infeasible row of X; a trial is
+    kept only if it lowers the violation V, otherwise the next trial from that point is half as
+    long. Returns X, F, V, G updated (copies)."""
+    X, F, V, G = X.copy(), F.copy(), V.copy(), G.copy()
+    active = np.flatnonzero((V > 0) & np.isfinite(V))
+    length = np.ones(len(X))
+    for _ in range(steps):
+        if active.size == 0:
+            break
+        _, dG = ev.jacobian(X[active], F[active], G[active])
+        step = np.array([repair_step(G[i], dG[j]) for j, i in enumerate(active)])
+        trial = np.clip(X[active] + length[active, None] * step, lower, upper)
+        Ft, Vt, Gt = ev.evaluate(trial)
+        keep = Vt < V[active]
+        idx = active[keep]
+        X[idx], F[idx], V[idx], G[idx] = trial[keep], Ft[keep], Vt[keep], Gt[keep]
+        length[active[~keep]] /= 2
+        active = active[V[active] > 0]
+    return X, F, V, G
+
+
+def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+           max_iterations: int) -> None:
+    """SLSQP from x0 on min F s.t. G + margin ≤ 0 inside the box, with the Jacobians of
+    :meth:`Evaluations.jacobian`. Every point it evaluates is offered to the archive, which is
+    the result. A :class:`BudgetExhausted` propagates."""
+    cache: dict[bytes, tuple] = {}
+
+    def values(x: np.ndarray) -> tuple:
+        x = np.clip(x, lower, upper)
+        key = x.tobytes()
+        if key not in cache:
+            F, _, G = ev.evaluate(x[None, :])
+            cache[key] = [x, F, G, None]
+        return cache[key]
+
+    def derivatives(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        entry = values(x)
+        if entry[3] is None:
+            dF, dG = ev.jacobian(entry[0][None, :], entry[1], entry[2])
+            entry[3] = (np.nan_to_num(dF[0]), np.nan_to_num(dG[0]))
+        return entry[3]
+
+    def fun(x):
+        f = values(x)[1][0]
+        return f if np.isfinite(f) else 1e300
+
+    def con(x):
+        g = values(x)[2][0]
+        return np.nan_to_num(-(g + MARGIN), nan=-1e300, neginf=-1e300)
+
+    constraints = [] if ev.problem.n_con == 0 else [
+        {"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
+    try:
+        minimize(fun, np.clip(x0, lower, upper), jac=lambda x: derivatives(x)[0],
+                 bounds=list(zip(lower, upper, strict=True)), constraints=constraints,
+                 method="SLSQP", options={"maxiter": max_iterations, "ftol": 1e-12})
+    except BudgetExhausted:
+        raise
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        pass  # a failed local search leaves the archive as it was

@@ -1,0 +1,204 @@
+"""The constrained PSO's promises: honest feasibility, budgets used in full, the repair step, the
+paper preset (SPEC §5), reproducibility with the derivative-based additions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import problems
+from problems.benchmarks import CEC2006
+from solvers import ConstrainedPSO
+from solvers.evaluation import Evaluations
+from solvers.local import MARGIN, repair, repair_step
+from solvers.pso import DEFAULT_ITERATIONS, PRESETS
+
+
+def boundary_problem() -> problems.Problem:
+    """min x₀ + x₁ on [0, 1]² s.t. x₀ ≥ 0.5 and x₁ ≥ 0.25: optimum 0.75 on both constraints."""
+    return problems.from_functions(lambda X: X.sum(axis=1),
+                                   lambda X: np.column_stack([0.5 - X[:, 0], 0.25 - X[:, 1]]),
+                                   [0.0, 0.0], [1.0, 1.0])
+
+
+def circle(jacobian: bool) -> problems.Problem:
+    """min x₀ on [−2, 2]² s.t. ‖x‖² ≤ 1 and x₁ ≥ 0.5, with or without the exact Jacobian."""
+
+    def constraints(X):
+        return np.column_stack([(X**2).sum(axis=1) - 1, 0.5 - X[:, 1]])
+
+    def derivatives(X):
+        dG = np.zeros((len(X), 2, 2))
+        dG[:, 0, :] = 2 * X
+        dG[:, 1, 1] = -1.0
+        return np.tile([1.0, 0.0], (len(X), 1)), dG
+
+    return problems.from_functions(lambda X: X[:, 0], constraints, [-2.0, -2.0], [2.0, 2.0],
+                                   jacobian=derivatives if jacobian else None)
+
+
+@pytest.mark.parametrize("options", [{}, {"preset": "paper"},
+                                     {"constraint_handling": "penalty"}])
+def test_tolerance_is_not_room_to_trade(options):
+    """With a generous feasibility_tol the returned point still meets every constraint without
+    slack (the old swarm returned points 1e-3 on the wrong side, with f below the optimum)."""
+    for seed in range(3):
+        r = ConstrainedPSO(feasibility_tol=1e-3, max_evaluations=8_000, **options).solve(
+            boundary_problem(), seed=seed)
+        _, G = boundary_problem().evaluate(r.x)
+        assert np.all(G <= 0) and r.violation == 0 and r.maxcv == 0
+        assert r.f >= 0.75 and r.feasible
+
+
+def test_a_strictly_feasible_point_beats_any_almost_feasible_one():
+    """The one strictly feasible point of the initial swarm is returned, although the others
+    are within the tolerance and far better in objective."""
+    p = boundary_problem()
+    seen = []
+
+    def objective(X):
+        seen.append(X.copy())
+        return X.sum(axis=1)
+
+    q = problems.from_functions(objective, lambda X: np.column_stack(
+        [0.5 - X[:, 0], 0.25 - X[:, 1]]), p.lower, p.upper)
+    start = np.array([[0.9, 0.9]] + [[0.5 - 1e-7, 0.25 - 1e-7]] * 9)
+    r = ConstrainedPSO.paper(swarm_size=10, initial_swarm=start, max_iterations=1,
+                             mutation=False).solve(q, seed=0)
+    X = np.vstack(seen)
+    _, G = q.evaluate(X)
+    strictly = np.all(G <= 0, axis=1)
+    assert r.maxcv == 0 and r.f == pytest.approx(X[strictly].sum(axis=1).min())
+
+
+def test_violation_and_maxcv_are_reported():
+    impossible = problems.from_functions(lambda X: X[:, 0], lambda X: np.column_stack(
+        [2.0 - X[:, 0], 1.5 - X[:, 0]]), [0.0], [1.0])
+    r = ConstrainedPSO(max_iterations=30).solve(impossible, seed=0)
+    # best point x = 1: violations 1 and 0.5, sum 1.5, largest 1
+    assert r.x[0] == pytest.approx(1.0)
+    assert r.violation == pytest.approx(1.5) and r.maxcv == pytest.approx(1.0)
+    assert not r.feasible and not r.success and "largest 1)" in r.message
+
+
+@pytest.mark.parametrize("preset", ["default", "paper"])
+def test_an_evaluation_budget_alone_is_used_in_full(preset):
+    """max_evaluations alone is not cut short by the default iteration count (300 × 40 =
+    12,000 evaluations before)."""
+    p = problems.from_functions(lambda X: ((X - 0.3) ** 2).sum(axis=1), None, [-1.0] * 3,
+                                [1.0] * 3)
+    r = ConstrainedPSO(preset=preset, max_evaluations=20_000).solve(p, seed=0)
+    assert r.status == "max_evaluations"
+    assert 20_000 - 40 < r.nfev <= 20_000 and r.nit > DEFAULT_ITERATIONS
+
+
+def test_a_time_budget_alone_is_not_cut_by_iterations():
+    p = problems.from_functions(lambda X: (X**2).sum(axis=1), None, [-1.0], [1.0])
+    r = ConstrainedPSO.paper(swarm_size=4, max_time=1.0).solve(p, seed=0)
+    assert r.status == "max_time" and r.nit > DEFAULT_ITERATIONS
+    assert ConstrainedPSO().options["max_iterations"] == DEFAULT_ITERATIONS
+
+
+def test_derivatives_are_charged_to_the_budget():
+    """Exact Jacobian rows cost n + 1 evaluations each; the budget covers both kinds."""
+    p = circle(jacobian=True)
+    r = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5).solve(p, seed=1)
+    assert r.njev > 0 and 6_000 - 40 < r.nfev + 3 * r.njev <= 6_000
+    fd = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5).solve(circle(False),
+                                                                              seed=1)
+    assert fd.njev == 0 and 6_000 - 40 < fd.nfev <= 6_000
+
+
+def test_finite_differences_match_the_exact_jacobian():
+    X = np.array([[0.3, -0.7], [1.5, 0.2]])
+    exact, approx = (Evaluations(circle(j), None, None, None, 0.0) for j in (True, False))
+    F, _, G = exact.evaluate(X)
+    for a, b in zip(exact.jacobian(X, F, G), approx.jacobian(X, F, G), strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    assert approx.nfev == 2 * 2 and exact.njev == 2  # n evaluations per point
+
+
+def test_repair_step_lands_on_linear_constraints():
+    """On linear constraints one Gauss–Newton step reaches the violated rows exactly (a margin
+    inside) by the least-norm move; satisfied rows do not count."""
+    J = np.array([[1.0, 2.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 0.0]])
+    G = np.array([0.5, 0.2, -1.0])
+    dx = repair_step(G, J)
+    np.testing.assert_allclose(J[:2] @ dx + G[:2], -MARGIN, atol=1e-12)
+    np.testing.assert_allclose(dx, np.linalg.lstsq(J[:2], -(G[:2] + MARGIN), rcond=None)[0],
+                               atol=1e-15)
+
+
+@pytest.mark.parametrize("jacobian", [True, False])
+def test_repair_lowers_the_violation(jacobian):
+    """Random points of [−2, 2]² outside the unit disc or below x₁ = 0.5: three Gauss–Newton
+    trials lower the violation of nearly all (by a factor > 1000 at the median) and never raise
+    it; ten bring all but a few to strict feasibility. Exact Jacobian or finite differences."""
+    p = circle(jacobian)
+    ev = Evaluations(p, None, None, None, 0.0)
+    X = np.random.default_rng(0).uniform(p.lower, p.upper, (50, 2))
+    F, V, G = ev.evaluate(X)
+    infeasible = V > 0
+    assert infeasible.sum() == 47
+    X3, _, V3, _ = repair(ev, X, F, V, G, 3, p.lower, p.upper)
+    assert np.all(V3 <= V) and (V3[infeasible] < V[infeasible]).sum() >= 45
+    assert np.median(V3[infeasible] / V[infeasible]) < 1e-3
+    np.testing.assert_array_equal(X3[~infeasible], X[~infeasible])
+    X10, _, V10, _ = repair(ev, X, F, V, G, 10, p.lower, p.upper)
+    _, G_check = p.evaluate(X10)
+    assert np.all(V10 <= V3) and np.all(G_check < 0, axis=1).sum() >= 47
+
+
+def test_same_seed_same_history_with_every_addition():
+    p = CEC2006["g11"].problem()
+    a, b = (ConstrainedPSO(max_evaluations=30_000).solve(p, seed=5) for _ in range(2))
+    assert a.njev == b.njev and a.nfev == b.nfev
+    for key in a.history:
+        np.testing.assert_array_equal(a.history[key], b.history[key])
+    np.testing.assert_array_equal(a.x, b.x)
+
+
+def test_paper_preset_is_spec_section_5():
+    paper = ConstrainedPSO.paper()
+    o = paper.options
+    assert paper.name == "pso-paper" and ConstrainedPSO(preset="paper").options == o
+    assert (o["swarm_size"], o["max_iterations"], o["c1"], o["c2"], o["w_min"], o["w_max"],
+            o["v_max"]) == (40, 300, 1.49445, 1.49445, 0.4, 0.9, 0.2)
+    assert (o["constraint_handling"], o["stagnation_window"], o["reseed_share"]) == \
+        ("feasibility", 20, 0.2)
+    assert not (o["repair"] or o["local_search"] or o["restarts"] or o["adaptive_mutation"])
+    assert ConstrainedPSO.paper(swarm_size=12).options["swarm_size"] == 12
+    assert set(PRESETS["paper"]) < set(ConstrainedPSO().options)
+
+
+def test_paper_preset_rules_on_a_run():
+    """Plain Deb's rules (ε = 0) throughout; w = w_min + (w_max − w_min)·P_s; the swarm is the
+    only cost of an iteration except at every K-th iteration without a better gbest, when the
+    worst particle becomes a mutant of gbest and 20% of the others are re-seeded."""
+    flat = problems.from_functions(lambda X: np.zeros(len(X)), None, [0.0] * 2, [1.0] * 2)
+    r = ConstrainedPSO.paper(max_iterations=70, swarm_size=10).solve(flat, seed=0)
+    per_iteration = np.diff(np.concatenate([[10], r.history["nfev"]]))
+    np.testing.assert_array_equal(np.flatnonzero(per_iteration != 10) + 1, [20, 40, 60])
+    assert set(per_iteration) == {10, 10 + 1 + 2}
+    g06 = CEC2006["g06"].problem()
+    r = ConstrainedPSO.paper(max_iterations=100).solve(g06, seed=0)
+    assert np.all(r.history["epsilon"] == 0) and r.njev == 0
+    np.testing.assert_allclose(r.history["w"], 0.4 + 0.5 * r.history["success_rate"])
+
+
+def test_paper_mutation_is_gaussian_around_gbest():
+    """The paper's mutant: gbest + N(0, (mutation_scale · width)²) per dimension."""
+    seen = []
+
+    def objective(X):
+        seen.append(X.copy())
+        return np.zeros(len(X))
+
+    flat = problems.from_functions(objective, None, [-100.0] * 3, [100.0] * 3)
+    ConstrainedPSO.paper(max_iterations=400, swarm_size=10, mutation_scale=0.01,
+                         stagnation_window=1, reseed_share=0.0).solve(flat, seed=0)
+    mutants = np.vstack([X for X in seen if len(X) == 1])
+    # with a flat objective gbest is particle 0's first position throughout
+    steps = mutants - seen[0][0]
+    assert len(steps) == 400
+    assert np.std(steps) == pytest.approx(2.0, rel=0.1) and abs(np.mean(steps)) < 0.2

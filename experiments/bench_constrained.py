@@ -1,15 +1,22 @@
-"""The constrained PSO on benchmark problems with published optima (CEC 2006 and engineering).
+"""The constrained PSO on the CEC 2006 suite g01–g24 with the competition's criterion, and what
+each of its parts buys (ablation).
 
-Default options, 10 seeds per problem, at most 200,000 evaluations per run; a run succeeds when
-it is feasible and f − f* ≤ 1e-4 · max(1, |f*|). Writes ``results/pso_benchmarks.csv`` and
-``.md`` and prints the table.
+Every run: default options except the variant's, at most ``--evaluations`` evaluations
+(derivative evaluations included), stopped at success: the CEC criterion — every G ≤ 0 without
+slack (equalities |h| ≤ 1e-4), f − f* ≤ 1e-4 — checked on the returned point by
+:meth:`problems.benchmarks.Benchmark.solved`. g20 (no known feasible point) is run and reported,
+not counted. Writes ``results/pso_benchmarks.{csv,md}`` (per problem and variant) and
+``results/pso_ablation.{csv,md}`` (per variant) and prints both.
 
-    python -m experiments.bench_constrained [--seeds 10] [--evaluations 200000] [--jobs 2]
+    python -m experiments.bench_constrained [--seeds 10] [--evaluations 500000] [--jobs 2]
+        [--variants default,paper] [--ablation-seeds 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -17,52 +24,119 @@ import numpy as np
 import pandas as pd
 
 from experiments.report import write_table
-from problems.benchmarks import BENCHMARKS
+from problems.benchmarks import CEC2006, TOLERANCE, UNCOUNTED
+from problems.problem import Problem
 from solvers import ConstrainedPSO
 
+VARIANTS = {
+    "default": {},
+    "paper": {"preset": "paper"},
+    "no_repair": {"repair": False},
+    "no_local_search": {"local_search": False},
+    "no_restarts": {"restarts": False},
+    "no_epsilon": {"epsilon_control": 0.0},
+}
+"""Options of each row: the default swarm, the paper's (SPEC §5), the default without one part."""
 
-def run(name: str, seed: int, evaluations: int) -> dict:
-    bench = BENCHMARKS[name]
-    r = ConstrainedPSO(max_iterations=10**9, max_evaluations=evaluations).solve(
-        bench.problem(), seed=seed)
-    return {"problem": name, "seed": seed, "f": r.f, "feasible": r.feasible,
-            "solved": bench.solved(r.x), "nfev": r.nfev, "wall_time": r.wall_time}
+
+class Timed(Problem):
+    """A problem that adds up the wall time spent in its ``evaluate``."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.inner, self.name, self.seconds = problem, problem.name, 0.0
+        self.lower, self.upper, self.n_con = problem.lower, problem.upper, problem.n_con
+
+    def evaluate(self, X):
+        start = time.perf_counter()
+        try:
+            return self.inner.evaluate(X)
+        finally:
+            self.seconds += time.perf_counter() - start
 
 
-def table(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per problem: variables, f*, success rate, median and best f, median wall time."""
+def run(variant: str, name: str, seed: int, evaluations: int) -> dict:
+    """One run; the swarm's overhead is the share of its wall time outside ``evaluate``."""
+    bench = CEC2006[name]
+    problem = Timed(bench.problem())
+    solver = ConstrainedPSO(max_evaluations=evaluations, target=bench.f_star + TOLERANCE,
+                            **VARIANTS[variant])
+    r = solver.solve(problem, seed=seed)
+    gap, maxcv = bench.error(r.x)
+    return {"variant": variant, "problem": name, "seed": seed, "gap": gap, "maxcv": maxcv,
+            "solved": bench.solved(r.x), "evaluations": r.nfev + r.njev * problem.jacobian_cost,
+            "wall_time": r.wall_time, "overhead": 1 - problem.seconds / r.wall_time}
+
+
+def per_problem(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per problem and variant: success rate, median f − f*, median evaluations to success,
+    median overhead share."""
     rows = []
-    for name, group in runs.groupby("problem", sort=False):
-        bench = BENCHMARKS[name]
-        rows.append({"problem": name, "n_var": len(bench.lower), "f_star": bench.f_star,
-                     "success_rate": group["solved"].mean(),
-                     "median_f": group["f"].median(), "best_f": group["f"].min(),
-                     "feasible_rate": group["feasible"].mean(),
-                     "median_wall_time_s": group["wall_time"].median()})
+    for (variant, name), g in runs.groupby(["variant", "problem"], sort=False):
+        ok = g[g["solved"]]
+        rows.append({"variant": variant, "problem": name, "counted": name not in UNCOUNTED,
+                     "runs": len(g), "success_rate": g["solved"].mean(),
+                     "median_gap": g["gap"].median(), "median_maxcv": g["maxcv"].median(),
+                     "median_evaluations_to_success": ok["evaluations"].median()
+                     if len(ok) else np.nan,
+                     "median_overhead": g["overhead"].median()})
     return pd.DataFrame(rows)
 
 
-def main(argv: list[str] | None = None) -> pd.DataFrame:
+def per_variant(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per variant, over the counted problems: runs, success rate, problems always solved."""
+    counted = runs[~runs["problem"].isin(UNCOUNTED)]
+    rows = []
+    for variant, g in counted.groupby("variant", sort=False):
+        by_problem = g.groupby("problem")["solved"].mean()
+        rows.append({"variant": variant, "runs": len(g), "seeds": g["seed"].nunique(),
+                     "success_rate": g["solved"].mean(),
+                     "problems_always_solved": int((by_problem == 1).sum()),
+                     "problems_never_solved": ", ".join(by_problem.index[by_problem == 0]),
+                     "median_evaluations_to_success": g.loc[g["solved"],
+                                                            "evaluations"].median(),
+                     "median_overhead": g["overhead"].median()})
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--evaluations", type=int, default=200_000)
-    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--seeds", type=int, default=10, help="seeds of the default swarm")
+    parser.add_argument("--ablation-seeds", type=int, default=3,
+                        help="seeds of every other variant")
+    parser.add_argument("--evaluations", type=int, default=500_000)
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--variants", default=",".join(VARIANTS))
+    parser.add_argument("--problems", default=",".join(CEC2006))
     parser.add_argument("--out", type=Path, default=Path("results"))
     args = parser.parse_args(argv)
-    if min(args.seeds, args.evaluations, args.jobs) < 1:
-        parser.error("--seeds, --evaluations and --jobs must be >= 1")
-    jobs = [(name, seed, args.evaluations) for name in BENCHMARKS for seed in range(args.seeds)]
+    variants, names = args.variants.split(","), args.problems.split(",")
+    if min(args.seeds, args.ablation_seeds, args.evaluations, args.jobs) < 1:
+        parser.error("--seeds, --ablation-seeds, --evaluations and --jobs must be >= 1")
+    for v in variants:
+        if v not in VARIANTS:
+            parser.error(f"unknown variant {v!r}; valid: {list(VARIANTS)}")
+    for n in names:
+        if n not in CEC2006:
+            parser.error(f"unknown problem {n!r}; valid: {list(CEC2006)}")
+    jobs = [(v, n, s, args.evaluations) for v in variants for n in names
+            for s in range(args.seeds if v == "default" else args.ablation_seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
-        runs = pd.DataFrame(pool.map(run, *zip(*jobs, strict=True)))
-    result = table(runs)
-    write_table(result, args.out, "pso_benchmarks",
-                f"Constrained PSO, default options, {args.seeds} seeds, at most "
-                f"{args.evaluations:,} evaluations per run; success = feasible and "
-                "f − f* ≤ 1e-4·max(1, |f*|).")
-    print(result.to_string(index=False))
-    print(f"problems at >= 80% success: {int(np.sum(result['success_rate'] >= 0.8))} of "
-          f"{len(result)}")
-    return result
+        runs = pd.DataFrame(pool.map(run, *zip(*jobs, strict=True), chunksize=4))
+    table, summary = per_problem(runs), per_variant(runs)
+    budget = f"at most {args.evaluations:,} evaluations per run (derivatives included)"
+    criterion = ("success: the returned point meets every g ≤ 0 without slack and every "
+                 "|h| ≤ 1e-4, and f − f* ≤ 1e-4 (CEC 2006); runs stop at success")
+    write_table(table, args.out, "pso_benchmarks",
+                f"ConstrainedPSO on CEC 2006, {budget}; {args.seeds} seeds for the default "
+                f"swarm, {args.ablation_seeds} for the other variants; {criterion}. g20 has no "
+                "known feasible point (not counted). overhead = share of wall time outside "
+                "evaluate.", floatfmt=".4g")
+    write_table(summary, args.out, "pso_ablation",
+                f"What each part of the default swarm buys: CEC 2006 without g20, {budget}; "
+                f"{criterion}.", floatfmt=".4g")
+    print(summary.to_string(index=False))
+    print(table.to_string(index=False))
+    return table, summary
 
 
 if __name__ == "__main__":

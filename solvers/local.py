@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from solvers.evaluation import BudgetExhausted, Evaluations
+from solvers.evaluation import Archive, BudgetExhausted, Evaluations
 
 MARGIN = 1e-10
 """Repair and local search aim this far inside each violated or active constraint (scaled
@@ -49,17 +49,19 @@ def repair(ev: Evaluations, X: np.ndarray, F: np.ndarray, V: np.ndarray, G: np.n
 
 
 def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-           max_iterations: int) -> None:
+           max_iterations: int) -> Archive:
     """SLSQP from x0 on min F s.t. G + margin ≤ 0 inside the box, with the Jacobians of
-    :meth:`Evaluations.jacobian`. Every point it evaluates is offered to the archive, which is
-    the result. A :class:`BudgetExhausted` propagates."""
+    :meth:`Evaluations.jacobian`. Returns the best point it evaluated by Deb's rules (every
+    point also goes to the run's archive). A :class:`BudgetExhausted` propagates."""
     cache: dict[bytes, tuple] = {}
+    best = Archive()
 
     def values(x: np.ndarray) -> tuple:
         x = np.clip(x, lower, upper)
         key = x.tobytes()
         if key not in cache:
-            F, _, G = ev.evaluate(x[None, :])
+            F, V, G = ev.evaluate(x[None, :])
+            best.offer(x[None, :], F, V, G)
             cache[key] = [x, F, G, None]
         return cache[key]
 
@@ -87,4 +89,5 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
     except BudgetExhausted:
         raise
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
-        pass  # a failed local search leaves the archive as it was
+        pass  # a failed local search keeps what it evaluated
+    return best

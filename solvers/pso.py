@@ -73,6 +73,9 @@ PRESETS = {
 paper states it (Deb's rules throughout; on stagnation the worst particle becomes a Gaussian
 mutation of gbest, σ = mutation_scale · width, and a share is re-seeded)."""
 
+VIOLATION_GAIN = 1e-3
+"""An infeasible gbest that lowers its violation by less than this share is not progress."""
+
 DEFAULT_ITERATIONS = 300
 """Iterations of a run given no budget at all (SPEC §5's T)."""
 
@@ -354,13 +357,17 @@ class _Run:
 
     def update_gbest(self) -> None:
         """gbest among the pbests; stagnation counts iterations without a gbest better by more
-        than improvement_tol · max(1, |f|)."""
+        than improvement_tol · max(1, |f|) (feasible at ε) or with a violation lower by less
+        than a share VIOLATION_GAIN (infeasible)."""
         g = best_index(self.p_f, self.p_v, self.eps)
         f, v = self.p_f[g], self.p_v[g]
         tol = self.o["improvement_tol"] * max(1.0, abs(self.g_f)) if np.isfinite(self.g_f) \
             else 0.0
+        infeasible = self.g_v > self.eps
         if better(f, v, self.g_f, self.g_v, self.eps) and (
-                v < self.g_v and self.g_v > self.eps or f < self.g_f - tol):
+                infeasible and v < (1 - VIOLATION_GAIN) * self.g_v
+                or not infeasible and f < self.g_f - tol
+                or infeasible and v <= self.eps):
             self.since_better = 0
         else:
             self.since_better += 1
@@ -398,25 +405,28 @@ class _Run:
         self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
 
     def stagnation(self) -> None:
-        """Local search from the best point (once per point); if it gains nothing, a restart;
-        without either, the paper's rule: mutate the worst, re-seed a share."""
-        o, a = self.o, self.ev.archive
+        """Local search from gbest (once per point); if it beats gbest, it joins the swarm;
+        otherwise a restart; without either, the paper's rule: mutate the worst, re-seed a
+        share."""
+        o = self.o
+        g_x = self.p_x[self.g]
         if o["local_search"] and (self.polished is None or not np.array_equal(self.polished,
-                                                                                a.x)):
-            before = (a.f, a.v)
-            start = a.x.copy()
-            polish(self.ev, start, self.lower, self.upper, o["local_iterations"])
-            self.polished = a.x.copy()
-            if better(a.f, a.v, *before):
+                                                                                g_x)):
+            found = polish(self.ev, g_x.copy(), self.lower, self.upper, o["local_iterations"])
+            self.polished = g_x.copy()
+            f = self.compared(np.array([found.f]), np.array([found.v]))[0]
+            v = found.v if o["constraint_handling"] == "feasibility" else 0.0
+            if found.x is not None and better(f, v, self.g_f, self.g_v, self.eps):
                 worst = worst_index(self.f, self.viol, self.eps)
-                self.replace(np.array([worst]), a.x[None, :])
+                self.replace(np.array([worst]), found.x[None, :])
                 self.g = best_index(self.p_f, self.p_v, self.eps)
                 self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
+                self.polished = self.p_x[self.g].copy()
                 self.since_better = 0
                 return
         if o["restarts"]:
             self.start_swarm(first=False)
-            self.polished = self.ev.archive.x.copy()
+            self.polished = None
             return
         if o["mutation"] and not o["adaptive_mutation"]:
             self.mutate(adaptive=False)

@@ -6,12 +6,13 @@
 
 from solvers.hybrid import Hybrid
 from solvers.ipopt import Ipopt
-from solvers.peers import DifferentialEvolution, PymooPSO, PyswarmsPSO
+from solvers.peers import CMAES, DifferentialEvolution, PygmoGACO, PymooPSO, PyswarmsPSO
 from solvers.pso import ConstrainedPSO
 from solvers.result import Result
 
 TYPES = {"ConstrainedPSO": ConstrainedPSO, "Ipopt": Ipopt, "Hybrid": Hybrid,
-         "pyswarms": PyswarmsPSO, "pymoo_pso": PymooPSO, "scipy_de": DifferentialEvolution}
+         "pyswarms": PyswarmsPSO, "pymoo_pso": PymooPSO, "scipy_de": DifferentialEvolution,
+         "cma_es": CMAES, "pygmo_gaco": PygmoGACO}
 """Solver classes by the type name that experiment configs use."""
 
 
@@ -22,5 +23,5 @@ def make(kind: str, **options):
     return TYPES[kind](**options)
 
 
-__all__ = ["TYPES", "ConstrainedPSO", "DifferentialEvolution", "Hybrid", "Ipopt", "PymooPSO",
-           "PyswarmsPSO", "Result", "make"]
+__all__ = ["CMAES", "TYPES", "ConstrainedPSO", "DifferentialEvolution", "Hybrid", "Ipopt",
+           "PygmoGACO", "PymooPSO", "PyswarmsPSO", "Result", "make"]

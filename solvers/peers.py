@@ -1,11 +1,13 @@
 """Peer optimisers behind the same ``solve(problem, seed) -> Result`` as ours, for comparisons.
 
 pyswarms' GlobalBestPSO on a static penalty F + penalty·V, pymoo's PSO (constraints passed as
-inequality constraints) and scipy's differential_evolution (a vectorised NonlinearConstraint).
-Each gets a budget of problem evaluations (``max_evaluations``). pyswarms and pymoo are the
-optional extra ``pip install -e ".[peers]"``; constructing a solver whose library is missing raises
-an ImportError that says so. The result's ``success`` is "feasible", as the peers report no status
-of their own.
+inequality constraints), scipy's differential_evolution (a vectorised NonlinearConstraint),
+CMA-ES with its augmented-Lagrangian constraint handling and pygmo's ant colony ``gaco``.
+Each gets a budget of problem evaluations (``max_evaluations``). pyswarms, pymoo, cma and pygmo
+are the optional extra ``pip install -e ".[peers]"``; constructing a solver whose library is
+missing raises an ImportError that says so. The result's ``success`` is "feasible"
+(V ≤ feasibility_tol), as the peers report no status of their own; ``violation`` and ``maxcv``
+are raw.
 """
 
 from __future__ import annotations
@@ -150,3 +152,94 @@ class DifferentialEvolution(_Peer):
             vectorized=True, maxiter=generations, popsize=popsize, polish=False,
             updating="deferred", tol=0)
         return res.x
+
+
+class CMAES(_Peer):
+    """CMA-ES (``cma``) on the box scaled to [0, 1]ⁿ, σ₀ = 0.3, its constraints through
+    ``cma.ConstrainedFitnessAL`` (an augmented Lagrangian), restarted with a doubled population
+    (IPOP) until the budget is used; each population is evaluated in one batched call. Returns
+    the best feasible point it evaluated, else the last favourite point."""
+
+    name = "cma_es"
+
+    def __init__(self, **options) -> None:
+        super().__init__(**options)
+        _require("cma", "cma_es")
+
+    def _minimise(self, problem, evaluate, seed):
+        import warnings
+
+        import cma
+
+        lower, width = problem.lower, problem.upper - problem.lower
+        memo: dict = {}
+
+        def point(u) -> np.ndarray:
+            return lower + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * width
+
+        def values(u):
+            return memo[np.asarray(u).tobytes()]
+
+        budget, used, popsize = self.options["max_evaluations"], 0, None
+        best, best_f, fallback = None, np.inf, np.full(problem.n_var, 0.5)
+        rng = np.random.default_rng(seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # cma's optional moarchiving
+            while True:
+                cfun = cma.ConstrainedFitnessAL(lambda u: float(values(u)[0]),
+                                                lambda u: list(values(u)[1]))
+                opts = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31)),
+                        "verbose": -9, "tolstagnation": 0}
+                if popsize is not None:
+                    opts["popsize"] = popsize
+                start = fallback if best is None else rng.random(problem.n_var)
+                es = cma.CMAEvolutionStrategy(start, 0.3, opts)
+                if used + es.popsize > budget:
+                    break
+                while not es.stop() and used + es.popsize <= budget:
+                    U = es.ask()
+                    F, G = evaluate(np.array([point(u) for u in U]))
+                    memo.update({np.asarray(u).tobytes(): (f, g)
+                                 for u, f, g in zip(U, F, G, strict=True)})
+                    used += len(U)
+                    es.tell(U, [cfun(u) for u in U])
+                    cfun.update(es)
+                    memo.clear()
+                feasible = cfun.best_feas
+                if feasible.x is not None and feasible.f < best_f:
+                    best, best_f = np.array(feasible.x), feasible.f
+                fallback = es.result.xfavorite
+                popsize = 2 * es.popsize
+        return point(best if best is not None else fallback)
+
+
+class PygmoGACO(_Peer):
+    """pygmo's extended ant colony optimiser ``gaco`` (population and kernel 40), pygmo's own
+    global algorithm for inequality constraints; 40 evaluations per generation."""
+
+    name = "pygmo_gaco"
+
+    def __init__(self, **options) -> None:
+        super().__init__(**options)
+        _require("pygmo", "pygmo_gaco")
+
+    def _minimise(self, problem, evaluate, seed):
+        import pygmo
+
+        class Wrapped:
+            def fitness(self, x):
+                F, G = evaluate(np.asarray(x, dtype=float)[None, :])
+                return [F[0], *G[0]]
+
+            def get_bounds(self):
+                return list(problem.lower), list(problem.upper)
+
+            def get_nic(self):
+                return problem.n_con
+
+        size = 40
+        generations = max((self.options["max_evaluations"] - size) // size, 1)
+        seed = 0 if seed is None else int(seed)
+        population = pygmo.population(pygmo.problem(Wrapped()), size, seed=seed)
+        algorithm = pygmo.algorithm(pygmo.gaco(gen=generations, ker=size, seed=seed))
+        return np.asarray(algorithm.evolve(population).champion_x, dtype=float)

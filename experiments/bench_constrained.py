@@ -5,11 +5,12 @@ Every run: default options except the variant's, at most ``--evaluations`` evalu
 (derivative evaluations included), stopped at success: the CEC criterion — every G ≤ 0 without
 slack (equalities |h| ≤ 1e-4), f − f* ≤ 1e-4 — checked on the returned point by
 :meth:`problems.benchmarks.Benchmark.solved`. g20 (no known feasible point) is run and reported,
-not counted. Writes ``results/pso_benchmarks.{csv,md}`` (per problem and variant) and
-``results/pso_ablation.{csv,md}`` (per variant) and prints both.
+not counted. Writes ``results/<stem>_benchmarks.{csv,md}`` (per problem and variant) and
+``results/<stem>_summary.{csv,md}`` (per variant) and prints both. Peers (``--variants
+cma_es,pygmo_gaco,...``) get the same functions, budget and seeds, and no early stop.
 
     python -m experiments.bench_constrained [--seeds 10] [--evaluations 500000] [--jobs 2]
-        [--variants default,paper] [--ablation-seeds 3]
+        [--variants default,paper] [--ablation-seeds 3] [--stem pso]
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import pandas as pd
 from experiments.report import write_table
 from problems.benchmarks import CEC2006, TOLERANCE, UNCOUNTED
 from problems.problem import Problem
-from solvers import ConstrainedPSO
+from solvers import TYPES, ConstrainedPSO
 
 VARIANTS = {
     "default": {},
@@ -37,6 +38,10 @@ VARIANTS = {
     "no_epsilon": {"epsilon_control": 0.0},
 }
 """Options of each row: the default swarm, the paper's (SPEC §5), the default without one part."""
+
+PEERS = {"cma_es": "cma_es", "pygmo_gaco": "pygmo_gaco", "scipy_de": "scipy_de",
+         "pymoo_pso": "pymoo_pso", "pyswarms": "pyswarms"}
+"""Peer rows: solver type names of :data:`solvers.TYPES`."""
 
 
 class Timed(Problem):
@@ -58,8 +63,11 @@ def run(variant: str, name: str, seed: int, evaluations: int) -> dict:
     """One run; the swarm's overhead is the share of its wall time outside ``evaluate``."""
     bench = CEC2006[name]
     problem = Timed(bench.problem())
-    solver = ConstrainedPSO(max_evaluations=evaluations, target=bench.f_star + TOLERANCE,
-                            **VARIANTS[variant])
+    if variant in PEERS:
+        solver = TYPES[PEERS[variant]](max_evaluations=evaluations)
+    else:
+        solver = ConstrainedPSO(max_evaluations=evaluations, target=bench.f_star + TOLERANCE,
+                                **VARIANTS[variant])
     r = solver.solve(problem, seed=seed)
     gap, maxcv = bench.error(r.x)
     return {"variant": variant, "problem": name, "seed": seed, "gap": gap, "maxcv": maxcv,
@@ -108,13 +116,14 @@ def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     parser.add_argument("--variants", default=",".join(VARIANTS))
     parser.add_argument("--problems", default=",".join(CEC2006))
     parser.add_argument("--out", type=Path, default=Path("results"))
+    parser.add_argument("--stem", default="pso", help="file names: <stem>_benchmarks, ...")
     args = parser.parse_args(argv)
     variants, names = args.variants.split(","), args.problems.split(",")
     if min(args.seeds, args.ablation_seeds, args.evaluations, args.jobs) < 1:
         parser.error("--seeds, --ablation-seeds, --evaluations and --jobs must be >= 1")
     for v in variants:
-        if v not in VARIANTS:
-            parser.error(f"unknown variant {v!r}; valid: {list(VARIANTS)}")
+        if v not in VARIANTS and v not in PEERS:
+            parser.error(f"unknown variant {v!r}; valid: {list(VARIANTS) + list(PEERS)}")
     for n in names:
         if n not in CEC2006:
             parser.error(f"unknown problem {n!r}; valid: {list(CEC2006)}")
@@ -126,14 +135,14 @@ def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     budget = f"at most {args.evaluations:,} evaluations per run (derivatives included)"
     criterion = ("success: the returned point meets every g ≤ 0 without slack and every "
                  "|h| ≤ 1e-4, and f − f* ≤ 1e-4 (CEC 2006); runs stop at success")
-    write_table(table, args.out, "pso_benchmarks",
-                f"ConstrainedPSO on CEC 2006, {budget}; {args.seeds} seeds for the default "
-                f"swarm, {args.ablation_seeds} for the other variants; {criterion}. g20 has no "
-                "known feasible point (not counted). overhead = share of wall time outside "
-                "evaluate.", floatfmt=".4g")
-    write_table(summary, args.out, "pso_ablation",
-                f"What each part of the default swarm buys: CEC 2006 without g20, {budget}; "
-                f"{criterion}.", floatfmt=".4g")
+    write_table(table, args.out, f"{args.stem}_benchmarks",
+                f"CEC 2006, {budget}; {args.seeds} seeds for the default swarm, "
+                f"{args.ablation_seeds} for the other rows; {criterion} (peers: no early "
+                "stop). g20 has no known feasible point (not counted). overhead = share of "
+                "wall time outside evaluate.", floatfmt=".4g")
+    write_table(summary, args.out, f"{args.stem}_summary",
+                f"CEC 2006 without g20, per solver or variant (each part of the default swarm "
+                f"removed in turn), {budget}; {criterion}.", floatfmt=".4g")
     print(summary.to_string(index=False))
     print(table.to_string(index=False))
     return table, summary

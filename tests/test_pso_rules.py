@@ -202,3 +202,15 @@ def test_paper_mutation_is_gaussian_around_gbest():
     steps = mutants - seen[0][0]
     assert len(steps) == 400
     assert np.std(steps) == pytest.approx(2.0, rel=0.1) and abs(np.mean(steps)) < 0.2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["g03", "g05", "g10", "g13", "g17", "g21", "g23"])
+def test_default_swarm_solves_hard_cec_problems(name):
+    """Equality-constrained and badly scaled CEC 2006 problems, by the competition's criterion,
+    default options, ≤ 500,000 evaluations."""
+    bench = CEC2006[name]
+    for seed in range(2):
+        r = ConstrainedPSO(max_evaluations=500_000, target=bench.f_star + 1e-4).solve(
+            bench.problem(), seed=seed)
+        assert bench.solved(r.x), (seed, bench.error(r.x))

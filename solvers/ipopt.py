@@ -119,6 +119,8 @@ class Ipopt:
         nlp, solver = self._solver(problem)
         if x0 is None:
             x0 = problem.default_guess()
+        if x0 is None:  # a problem without a guess of its own: the centre of the box
+            x0 = (problem.lower + problem.upper) / 2
         starts = [problem.check_point(x0, "x0")]
         rng = np.random.default_rng(seed)
         starts += list(rng.uniform(problem.lower, problem.upper,

@@ -20,11 +20,15 @@ KEYS = ["scenario", "solver"]
 EXACT = ["runs", "failed", "success_rate_pct", "objective_unit"]
 NOT_COMPARED = ["wall_time_s"]  # machine and load dependent
 RTOL = 1e-3
+# The replays measure round-off (kinematic: ~1e-5 mm) or its exponential growth in an open-loop
+# free-floating system (dynamic), not a result: they reproduce to an absolute tolerance, mm.
+ATOL = {"replay_kinematic_max_mm": 1e-3, "replay_dynamic_max_mm": 1.0}
 
 
 def summary_differences(new: pd.DataFrame, old: pd.DataFrame, rtol: float = RTOL) -> list[str]:
     """Where two ``summary.csv`` tables disagree: rows, counts and success rates must be
-    equal, every other numeric column within ``rtol`` relative (NaN only against NaN)."""
+    equal, every other numeric column within ``rtol`` relative (the replays: or within
+    :data:`ATOL`; NaN only against NaN)."""
     if sorted(map(tuple, new[KEYS].values)) != sorted(map(tuple, old[KEYS].values)):
         return [f"rows differ: {sorted(map(tuple, new[KEYS].values))} vs "
                 f"{sorted(map(tuple, old[KEYS].values))}"]
@@ -42,7 +46,8 @@ def summary_differences(new: pd.DataFrame, old: pd.DataFrame, rtol: float = RTOL
                 same = x == y
             else:
                 x, y = float(x), float(y)
-                same = (np.isnan(x) and np.isnan(y)) or abs(x - y) <= rtol * abs(y)
+                same = (np.isnan(x) and np.isnan(y)) \
+                    or abs(x - y) <= max(rtol * abs(y), ATOL.get(column, 0.0))
             if not same:
                 out.append(f"{key} {column}: {x!r} vs committed {y!r}")
     return out

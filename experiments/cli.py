@@ -72,8 +72,14 @@ def _parser() -> argparse.ArgumentParser:
                        description="Draw the full figure set of a run into "
                        "RUN_DIR/figures/<run>/ (default: the best run of every scenario).")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
-    p.add_argument("--run", dest="run_id", default=None, metavar="ID",
-                   help="a run id (a file stem under RUN_DIR/runs)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--run", dest="run_id", default=None, metavar="ID",
+                       help="a run id (a file stem under RUN_DIR/runs)")
+    group.add_argument("--solver", dest="solvers", action="append", default=None,
+                       metavar="LABEL", help="the best run of every scenario among this "
+                       "solver's runs (a label of the config; repeat for several)")
+    p.add_argument("--format", dest="formats", choices=("png", "pdf"), action="append",
+                   default=None, help="file format (repeat for several; default both)")
     p.set_defaults(handler=_figures)
 
     p = sub.add_parser("animate", help="write the motion of a run as a GIF",
@@ -164,12 +170,23 @@ def _table(args) -> int:
 
 def _figures(args) -> int:
     from experiments import figures as fig
+    from experiments import runs
 
-    chosen = [args.run_id] if args.run_id else fig.choose_runs(args.run_dir)
+    if args.run_id:
+        chosen = [args.run_id]
+    elif args.solvers:
+        labels = {r["solver"] for r in runs.finished(args.run_dir).values()}
+        unknown = [s for s in args.solvers if s not in labels]
+        if unknown:
+            raise ValueError(f"--solver {unknown[0]!r}: no finished run of that solver in "
+                             f"{args.run_dir}; solvers with runs: {sorted(labels)}")
+        chosen = [i for s in args.solvers for i in fig.choose_runs(args.run_dir, solver=s)]
+    else:
+        chosen = fig.choose_runs(args.run_dir)
     if not chosen:
         raise FileNotFoundError(f"{args.run_dir}: no finished runs to draw")
     for run_id in chosen:
-        paths = fig.figures(args.run_dir, run_id)
+        paths = fig.figures(args.run_dir, run_id, formats=tuple(args.formats or ("png", "pdf")))
         print(f"{run_id}: {len(paths)} files in {paths[0].parent}")
     return 0
 

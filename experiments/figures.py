@@ -34,12 +34,15 @@ NAMES = ("convergence", "joint_angles", "joint_rates", "base_attitude", "ee_path
          "distances", "torques")
 
 
-def choose_runs(run_dir: Path) -> list[str]:
+def choose_runs(run_dir: Path, solver: str | None = None) -> list[str]:
     """Per scenario (in the config's order), the run to draw: the successful run with the
-    lowest objective, else the finished run with the smallest violation."""
+    lowest objective, else the finished run with the smallest violation; with ``solver`` (a
+    config label), among that solver's runs only."""
     run_dir = Path(run_dir)
     best: dict[str, tuple] = {}
     for record in runs.finished(run_dir).values():
+        if solver is not None and record["solver"] != solver:
+            continue
         m = record["metrics"]
         key = (not m["success"], m["violation"] if not m["success"] else 0.0, m["objective"])
         if record["scenario"] not in best or key < best[record["scenario"]][0]:
@@ -54,9 +57,10 @@ def two_armed(run_dir: Path, run_ids: list[str]) -> list[str]:
     return [i for i in run_ids if len(done[i]["geometry"]["arms"]) >= 2]
 
 
-def figures(run_dir: Path, run_id: str, out: Path | None = None) -> list[Path]:
-    """Every figure of run ``run_id``, as PNG and PDF, in ``out`` (default
-    ``<run_dir>/figures/<run_id>``); returns the paths written."""
+def figures(run_dir: Path, run_id: str, out: Path | None = None,
+            formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
+    """Every figure of run ``run_id``, in each of ``formats`` (file suffixes matplotlib writes),
+    in ``out`` (default ``<run_dir>/figures/<run_id>``); returns the paths written."""
     run_dir = Path(run_dir)
     done = runs.finished(run_dir)
     record, data = _load(run_dir, run_id, done)
@@ -78,7 +82,7 @@ def figures(run_dir: Path, run_id: str, out: Path | None = None) -> list[Path]:
         fig.suptitle(f"{record['scenario']} · {record['solver']} · seed {record['seed']}: "
                      f"{name.replace('_', ' ')}", fontsize=10)
         fig.tight_layout()
-        for suffix in ("png", "pdf"):
+        for suffix in formats:
             path = out / f"{name}.{suffix}"
             fig.savefig(path, dpi=110)
             written.append(path)

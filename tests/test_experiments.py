@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -322,6 +323,32 @@ def test_table_figures_and_animate_commands_rebuild_from_the_run_files(tiny_run,
     assert done.returncode == 0 and gif.read_bytes()[:3] == b"GIF"
     done = trajopt("animate", str(tiny_run), "--run", "no_such_run")
     assert done.returncode == cli.EXIT_USAGE and "no_such_run" in done.stderr
+
+
+def test_figures_of_the_best_run_of_each_named_solver(tiny_run):
+    """``--solver`` draws, per scenario, the best run among that solver's runs only (successful
+    with the lowest objective first), in the formats asked for."""
+    done = trajopt("figures", str(tiny_run), "--solver", "PSO", "--solver", "IPOPT",
+                   "--format", "pdf")
+    assert done.returncode == 0, done.stderr
+    for solver in ("PSO", "IPOPT"):
+        for scenario in ("planar_reach", "single_arm_reach"):
+            mine = [r for r in runs.records(tiny_run)
+                    if (r["scenario"], r["solver"]) == (scenario, solver)]
+            best = min(mine, key=lambda r: (not r["metrics"]["success"],
+                                            0.0 if r["metrics"]["success"]
+                                            else r["metrics"]["violation"],
+                                            r["metrics"]["objective"]))
+            assert best["id"] in done.stdout
+            folder = tiny_run / "figures" / best["id"]
+            assert (folder / "joint_angles.pdf").stat().st_size > 1000
+    folder = tiny_run / "figures" / "planar_reach__PSO__seed0"
+    shutil.rmtree(folder, ignore_errors=True)
+    done = trajopt("figures", str(tiny_run), "--run", folder.name, "--format", "pdf")
+    assert done.returncode == 0, done.stderr
+    assert (folder / "joint_angles.pdf").exists() and not list(folder.glob("*.png"))
+    done = trajopt("figures", str(tiny_run), "--solver", "NoSuchSolver")
+    assert done.returncode == cli.EXIT_USAGE and "NoSuchSolver" in done.stderr
 
 
 @pytest.mark.parametrize("command", ["list", "run", "table", "figures", "animate"])

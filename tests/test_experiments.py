@@ -121,8 +121,10 @@ def test_bundled_configs_load_with_the_scenarios_of_the_paper():
     for experiment in (quick, paper):
         assert {r.scenario for r in experiment.runs} == expected
         assert {r.solver_type for r in experiment.runs} == {"ConstrainedPSO", "Ipopt", "Hybrid"}
-    budget = {r.solver: r.solver_options.get("max_iterations") for r in paper.runs}
-    assert budget["PSO"] == 300  # 40 × 300 = the paper's 12,000 evaluations
+    options = {r.solver: r.solver_options for r in paper.runs}
+    assert options["PSO-paper"]["max_iterations"] == 300  # 40 × 300 = the paper's 12,000
+    assert options["PSO-paper"]["preset"] == "paper"
+    assert options["PSO"]["max_evaluations"] == 12_000
     assert len({r.id for r in paper.runs}) == len(paper.runs)
 
 

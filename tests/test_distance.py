@@ -51,10 +51,12 @@ def test_segment_segment_against_brute_force(rng):
 
 
 def test_segment_box_against_brute_force(rng):
-    for i in range(150):
-        p, q = rng.normal(size=(2, 3)) * 0.9
+    for i in range(300):
+        p, q = rng.normal(size=(2, 3)) * (0.9 if i % 2 else 3.0)  # near and far, all sides
         if i % 6 == 0:
             q[i % 3] = p[i % 3]  # parallel to a face
+        if i % 10 == 0:
+            q[(i + 1) % 3] = p[(i + 1) % 3]  # parallel to an edge
         exact = float(SEG_BOX(p, q))
         expected = brute_min(lambda s, a=p, b=q: point_box(a + s * (b - a)))
         assert exact == pytest.approx(expected, abs=1e-6)

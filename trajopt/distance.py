@@ -25,21 +25,27 @@ def _clamp01(v: ca.SX) -> ca.SX:
     return ca.fmin(ca.fmax(v, 0.0), 1.0)
 
 
+def _clamp(v: ca.SX, lo: ca.SX, hi: ca.SX) -> ca.SX:
+    return ca.fmin(ca.fmax(v, lo), hi)
+
+
 def segment_segment(p1: ca.SX, q1: ca.SX, p2: ca.SX, q2: ca.SX) -> ca.SX:
     """Distance between segments [p1, q1] and [p2, q2] of positive length (closest-point method).
 
     The unconstrained closest parameters are clamped to the segments and the other parameter is
-    re-projected (Ericson, *Real-Time Collision Detection*, §5.1.9); the result is exact.
+    re-projected (Ericson, *Real-Time Collision Detection*, §5.1.9); the result is exact. One
+    division per pair: 1/|d|² of each segment is a shared subexpression when a segment takes
+    part in several pairs (under ``ca.cse``).
     """
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e = ca.dot(d1, d1), ca.dot(d2, d2)
     b, c, f = ca.dot(d1, d2), ca.dot(d1, r), ca.dot(d2, r)
     denom = a * e - b * b
     s = ca.if_else(denom > PARALLEL_EPS * a * e, _clamp01((b * f - c * e) / denom), 0.0)
-    t = (b * s + f) / e
-    s = ca.if_else(t < 0, _clamp01(-c / a), ca.if_else(t > 1, _clamp01((b - c) / a), s))
-    t = _clamp01(t)
-    gap = (p1 + s * d1) - (p2 + t * d2)
+    t = (b * s + f) * (1.0 / e)
+    t_in = _clamp01(t)
+    s = ca.if_else(t == t_in, s, _clamp01((b * t_in - c) * (1.0 / a)))  # re-project if clamped
+    gap = r + s * d1 - t_in * d2
     return ca.sqrt(ca.fmax(ca.dot(gap, gap), TINY))
 
 
@@ -48,36 +54,33 @@ def segment_box(p: ca.SX, q: ca.SX, half: np.ndarray) -> ca.SX:
 
     Along the segment u(s) = p + s d, D(s) = Σ_i dist(u_i(s), [−h_i, h_i])² is convex and
     piecewise quadratic: axis i contributes nothing on the interval [a_i, b_i] of s where
-    |u_i| ≤ h_i and d_i²(s − a_i)² or d_i²(s − b_i)² outside it. Its slope
-    D'(s)/2 = Σ d_i² (min(s − a_i, 0) + max(s − b_i, 0)) is monotone and linear between the
-    breakpoints a_i, b_i: evaluating it at the breakpoints (where axis i itself adds nothing)
-    brackets the root between two neighbours, or between one and −1 or 2 with no breakpoint in
-    between, where it is found in closed form; by convexity the minimiser on [0, 1] is that root
-    clamped to [0, 1]. Exact, with no iteration.
+    |u_i| ≤ h_i and d_i²(s − a_i)² or d_i²(s − b_i)² outside it, so its slope is
+    D'(s)/2 = Σ w_i (s − clamp(s, a_i, b_i)) with w_i = d_i². Let A = max a_i (axis k) and
+    B = min b_i (axis m). If A ≤ B the line runs through the box on [A, B], where D = 0. Else
+    the slope is negative below B and positive above A, so its root s* lies in [B, A], where
+    axis k is below its interval and axis m above its own: with the third axis left out the
+    root is s₂ = (w_k A + w_m B)/(w_k + w_m), and on whichever side of the third interval s₂
+    falls, that axis keeps its state between s₂ and s*, so s* = Σ w_i clamp(s₂, a_i, b_i)/Σ w_i
+    (the clamps return A for k and B for m). By convexity the minimiser on [0, 1] is s*, or the
+    point of [A, B], clamped to [0, 1]. Exact, with no iteration.
     """
     d = q - p
     half = np.asarray(half, dtype=float)
-    moving = [ca.fabs(d[i]) > 1e-12 for i in range(3)]
-    inv = [1.0 / ca.if_else(moving[i], d[i], 1.0) for i in range(3)]
     a, b, w = [], [], []
     for i in range(3):
-        t1, t2 = (-half[i] - p[i]) * inv[i], (half[i] - p[i]) * inv[i]
-        a.append(ca.if_else(moving[i], ca.fmin(t1, t2), -BIG))  # a segment along the slab
-        b.append(ca.if_else(moving[i], ca.fmax(t1, t2), BIG))  # never leaves it
+        moving = ca.fabs(d[i]) > 1e-12
+        inv = 1.0 / ca.if_else(moving, d[i], 1.0)
+        t1, t2 = (-half[i] - p[i]) * inv, (half[i] - p[i]) * inv
+        a.append(ca.if_else(moving, ca.fmin(t1, t2), -BIG))  # a segment along the slab
+        b.append(ca.if_else(moving, ca.fmax(t1, t2), BIG))  # never leaves it
         w.append(d[i] * d[i])
-
-    def slope(s: ca.SX, axes: tuple[int, ...] = (0, 1, 2)) -> ca.SX:
-        return sum(w[i] * (ca.fmin(s - a[i], 0.0) + ca.fmax(s - b[i], 0.0)) for i in axes)
-
-    lo, hi = ca.SX(-1.0), ca.SX(2.0)  # largest candidate with slope ≤ 0, smallest with ≥ 0
-    for i in range(3):
-        others = tuple(j for j in range(3) if j != i)
-        for cand in (a[i], b[i]):
-            g = slope(cand, others)  # axis i adds nothing at its own breakpoints
-            lo = ca.fmax(lo, cand - 4 * BIG * (g > 0))  # a candidate 4·BIG below never wins
-            hi = ca.fmin(hi, cand + 4 * BIG * (g < 0))
-    g_lo, g_hi = slope(lo), slope(hi)
-    s = _clamp01(ca.if_else(g_hi > g_lo, lo - g_lo * (hi - lo) / (g_hi - g_lo), lo))
+    first = ca.fmax(ca.fmax(a[0], a[1]), a[2])  # A: both are ends of moving axes
+    last = ca.fmin(ca.fmin(b[0], b[1]), b[2])  # B
+    w_first = ca.if_else(a[0] == first, w[0], ca.if_else(a[1] == first, w[1], w[2]))
+    w_last = ca.if_else(b[0] == last, w[0], ca.if_else(b[1] == last, w[1], w[2]))
+    s2 = (w_first * first + w_last * last) / (w_first + w_last)
+    root = sum(w[i] * _clamp(s2, a[i], b[i]) for i in range(3)) / (w[0] + w[1] + w[2])
+    s = _clamp01(ca.if_else(first > last, root, _clamp(0.5, first, last)))
     pt = p + s * d
     outside = ca.vertcat(*[ca.fmax(ca.fabs(pt[i]) - half[i], 0.0) for i in range(3)])
     return ca.sqrt(ca.fmax(ca.dot(outside, outside), TINY))

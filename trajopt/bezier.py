@@ -179,7 +179,7 @@ class BezierJoints:
         (n_joints, n+1); for a CasADi column x an (n_joints × (n+1)) CasADi matrix.
         """
         if isinstance(x, ca.SX | ca.MX | ca.DM):
-            flat = ca.mtimes(ca.DM(self._m), x) + ca.DM(self._c)
+            flat = ca.mtimes(ca.sparsify(ca.DM(self._m)), x) + ca.DM(self._c)
             return ca.reshape(flat, self.degree + 1, self.n_joints).T
         x = np.asarray(x, dtype=float)
         flat = x @ self._m.T + self._c
@@ -250,7 +250,7 @@ class BezierJoints:
         rows = []
         for a, b, power in self._hull:
             if symbolic:
-                rows.append((ca.mtimes(ca.DM(a), x) + ca.DM(b)) / tf**power - 1)
+                rows.append((ca.mtimes(ca.sparsify(ca.DM(a)), x) + ca.DM(b)) / tf**power - 1)
             else:
                 lin = np.asarray(x, dtype=float) @ a.T + b
                 rows.append(lin / np.asarray(tf, dtype=float)[..., None] ** power - 1)

@@ -66,8 +66,9 @@ class BezierShooting:
         f, g, terms = self.expressions(x, tf)
         self.function = ca.Function(f"scenario_{scenario.name}", [x, tf], [f, g, terms],
                                     ["x", "tf"], ["F", "G", "terms"])
-        f, g, terms = self.function(x, self.bezier.execution_time(x))
-        hull = self.bezier.hull_conditions(x)
+        tf_x = self.bezier.execution_time(x)  # one t_f for the terms and the hull rows
+        f, g, terms = self.function(x, tf_x)
+        hull = self.bezier.hull_conditions(x, tf=tf_x)
         self.evaluator = ca.Function(f"evaluate_{scenario.name}", [x],
                                      [f, ca.vertcat(g, hull), terms], ["x"], ["F", "G", "terms"])
         self.n_con = int(g.numel() + hull.numel())

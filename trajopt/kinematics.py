@@ -10,6 +10,10 @@ base pose.  With zero linear and angular momentum (SPEC §1):
   (the base origin's velocity, in Σ_b), which together are Pinocchio's free-flyer velocity;
 * the generalized Jacobian J_g (seed Eq. 5) of every end effector.
 
+Ĩ and H̃ θ̇ come from composite bodies (:func:`composite_momentum`): one backward pass over the
+tree in the joints' own frames, where each joint's rotation is about a fixed axis, instead of
+every link's inertia rotated into Σ_b (about half the operations of ω_b, the rollout's kernel).
+
 In the fixed-base mode the base is held at the origin: ω_b ≡ 0 and v_b ≡ 0.
 """
 
@@ -25,7 +29,6 @@ from trajopt.robot import Robot
 from trajopt.spatial import axis_rotation, inverse_sym3, skew
 
 BASES = ("floating", "fixed")
-SYM_INDEX = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 AXIS_OF = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
            "JointModelRZ": (0.0, 0.0, 1.0)}
 
@@ -40,7 +43,6 @@ class Body:
     omega: ca.SX  # angular velocity relative to the base, per unit joint rate
     vel_com: ca.SX  # CoM velocity relative to the base
     mass: float
-    inertia: np.ndarray  # 3×3 about the CoM, body frame
 
 
 def constant(values: np.ndarray) -> ca.DM:
@@ -55,16 +57,71 @@ def constant(values: np.ndarray) -> ca.DM:
     return ca.sparsify(ca.DM(arr))
 
 
-def rotated_inertia(rot: ca.SX, inertia: np.ndarray) -> list[ca.SX]:
-    """The six upper entries (00, 11, 22, 01, 02, 12) of R I Rᵀ."""
-    m = rot @ constant(inertia)
-    return [ca.dot(m[i, :].T, rot[j, :].T) for i, j in SYM_INDEX]
+def point_inertia(d: np.ndarray | ca.SX) -> ca.SX | ca.DM:
+    """S(d) = |d|² E − d dᵀ: the inertia of a unit mass at d about the origin."""
+    return ca.dot(d, d) * ca.DM.eye(3) - d @ d.T
 
 
-def symmetric(upper: list[ca.SX]) -> ca.SX:
-    """The symmetric 3×3 matrix of its upper entries (00, 11, 22, 01, 02, 12)."""
-    a, b, c, d, e, f = upper
-    return ca.vertcat(ca.horzcat(a, d, e), ca.horzcat(d, b, f), ca.horzcat(e, f, c))
+@dataclass
+class Subtree:
+    """A body and everything outboard of it, in its joint frame about the frame's origin."""
+
+    mass: float
+    first: ca.SX  # first moment Σ m_b (com_b − origin), kg m
+    inertia: ca.SX  # 3×3 inertia about the origin, kg m²
+    ang: ca.SX  # angular momentum about the origin from the subtree's own joint rates
+    lin: ca.SX  # linear momentum from the same rates
+
+    def add_child(self, child: Subtree, rot: ca.SX, t: np.ndarray) -> None:
+        """Add ``child``, whose frame is at ``t`` (m) with rotation ``rot`` in this frame
+        (parallel-axis theorem: Σ m S(y + t) = Σ m S(y) + m S(t) + 2(M·t)E − M tᵀ − t Mᵀ)."""
+        first = rot @ child.first
+        lin = rot @ child.lin
+        tc = constant(t)
+        self.inertia = (self.inertia + rot @ child.inertia @ rot.T
+                        + constant(child.mass * np.array(point_inertia(ca.DM(t))))
+                        + 2 * ca.dot(first, tc) * ca.DM.eye(3) - first @ tc.T - tc @ first.T)
+        self.first = self.first + first + constant(child.mass * np.asarray(t))
+        self.mass += child.mass
+        self.ang = self.ang + rot @ child.ang + ca.cross(tc, lin)
+        self.lin = self.lin + lin
+
+
+def composite_momentum(model: pin.Model, theta: ca.SX, rate: ca.SX) -> tuple[ca.SX, ...]:
+    """System CoM c (m), locked inertia Ĩ about c (kg m²) and angular momentum H̃ θ̇ about c
+    (kg m² per unit time of ``rate``) with the base held still, all in Σ_b, by composite bodies.
+
+    Backward over the joints, each subtree is kept in its joint frame about the joint: adding a
+    child costs one rotation by (constant placement) · (rotation about the joint's fixed axis)
+    and a constant shift. Joint j moves its subtree as a rigid body about its axis a_j, which
+    adds J_j a_j θ̇_j (J_j: the subtree's inertia about the joint) to the angular and
+    a_j × M_j θ̇_j (M_j: its first moment) to the linear momentum; moved to the base these give
+    the momentum about the base origin, and about c: h_O − c × p.
+    """
+    children: dict[int, list[int]] = {i: [] for i in range(1, model.njoints)}
+    for i in range(2, model.njoints):
+        children[model.parents[i]].append(i)
+    subtrees: dict[int, Subtree] = {}
+    for i in range(model.njoints - 1, 0, -1):
+        body = model.inertias[i]
+        lever = np.array(body.lever)
+        own = np.array(body.inertia) + body.mass * np.array(point_inertia(ca.DM(lever)))
+        sub = Subtree(float(body.mass), ca.SX(constant(body.mass * lever)),
+                      ca.SX(constant(own)), ca.SX.zeros(3), ca.SX.zeros(3))
+        for k in children[i]:
+            placement = model.jointPlacements[k]
+            rot = constant(placement.rotation) @ axis_rotation(joint_axis(model, k),
+                                                               theta[k - 2])
+            sub.add_child(subtrees.pop(k), rot, np.array(placement.translation))
+        if i > 1:
+            axis = constant(joint_axis(model, i))
+            sub.ang = sub.ang + rate[i - 2] * (sub.inertia @ axis)
+            sub.lin = sub.lin + rate[i - 2] * ca.cross(axis, sub.first)
+        subtrees[i] = sub
+    whole = subtrees[1]
+    c = whole.first / whole.mass
+    locked = whole.inertia - whole.mass * point_inertia(c)
+    return c, locked, whole.ang - ca.cross(c, whole.lin)
 
 
 def joint_axis(model: pin.Model, i: int) -> np.ndarray:
@@ -130,8 +187,7 @@ class FreeFloatingModel:
         model = self.robot.model
         base_inertia = model.inertias[1]
         bodies = {1: Body(ca.SX.eye(3), ca.SX.zeros(3), ca.SX(base_inertia.lever),
-                          ca.SX.zeros(3), ca.SX.zeros(3), float(base_inertia.mass),
-                          np.array(base_inertia.inertia))}
+                          ca.SX.zeros(3), ca.SX.zeros(3), float(base_inertia.mass))}
         for i in range(2, model.njoints):
             parent = bodies[model.parents[i]]
             placement = model.jointPlacements[i]
@@ -145,21 +201,9 @@ class FreeFloatingModel:
             inertia = model.inertias[i]
             com = pos + rot @ constant(inertia.lever)
             vel_com = vel_origin + ca.cross(omega, com - pos)
-            bodies[i] = Body(rot, pos, com, omega, vel_com, float(inertia.mass),
-                             np.array(inertia.inertia))
+            bodies[i] = Body(rot, pos, com, omega, vel_com, float(inertia.mass))
         links = [bodies[i] for i in range(1, model.njoints)]
-        c = sum((b.mass * b.com for b in links), ca.SX.zeros(3)) / self.mass
-        upper = [0] * 6  # Ĩ is symmetric: accumulate its entries 00, 11, 22, 01, 02, 12
-        h = ca.SX.zeros(3)
-        for b in links:
-            i_world = rotated_inertia(b.rot, b.inertia)
-            d = b.com - c
-            dx, dy, dz = d[0], d[1], d[2]
-            shift = [dy * dy + dz * dz, dx * dx + dz * dz, dx * dx + dy * dy,
-                     -dx * dy, -dx * dz, -dy * dz]
-            upper = [u + i + b.mass * s for u, i, s in zip(upper, i_world, shift, strict=True)]
-            h += symmetric(i_world) @ b.omega + b.mass * ca.cross(d, b.vel_com)
-        locked = symmetric(upper)
+        c, locked, h = composite_momentum(model, theta, rate)
         coupling = ca.jacobian(h, rate)
         vel_c = sum((b.mass * b.vel_com for b in links), ca.SX.zeros(3)) / self.mass
         j_c = ca.jacobian(vel_c, rate)

@@ -33,18 +33,16 @@ def segment_segment(p1: ca.SX, q1: ca.SX, p2: ca.SX, q2: ca.SX) -> ca.SX:
     """Distance between segments [p1, q1] and [p2, q2] of positive length (closest-point method).
 
     The unconstrained closest parameters are clamped to the segments and the other parameter is
-    re-projected (Ericson, *Real-Time Collision Detection*, §5.1.9); the result is exact. One
-    division per pair: 1/|d|² of each segment is a shared subexpression when a segment takes
-    part in several pairs (under ``ca.cse``).
+    re-projected (Ericson, *Real-Time Collision Detection*, §5.1.9); the result is exact.
     """
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e = ca.dot(d1, d1), ca.dot(d2, d2)
     b, c, f = ca.dot(d1, d2), ca.dot(d1, r), ca.dot(d2, r)
     denom = a * e - b * b
     s = ca.if_else(denom > PARALLEL_EPS * a * e, _clamp01((b * f - c * e) / denom), 0.0)
-    t = (b * s + f) * (1.0 / e)
+    t = (b * s + f) / e
     t_in = _clamp01(t)
-    s = ca.if_else(t == t_in, s, _clamp01((b * t_in - c) * (1.0 / a)))  # re-project if clamped
+    s = ca.if_else(t == t_in, s, _clamp01((b * t_in - c) / a))  # re-project if clamped
     gap = r + s * d1 - t_in * d2
     return ca.sqrt(ca.fmax(ca.dot(gap, gap), TINY))
 

@@ -62,6 +62,14 @@ def point_inertia(d: np.ndarray | ca.SX) -> ca.SX | ca.DM:
     return ca.dot(d, d) * ca.DM.eye(3) - d @ d.T
 
 
+def rotated_symmetric(rot: ca.SX, sym: ca.SX) -> ca.SX:
+    """R S Rᵀ of a symmetric S, each of its six distinct entries computed once."""
+    m = rot @ sym
+    upper = {(i, j): ca.dot(m[i, :].T, rot[j, :].T) for i in range(3) for j in range(i, 3)}
+    return ca.vertcat(*[ca.horzcat(*[upper[min(i, j), max(i, j)] for j in range(3)])
+                        for i in range(3)])
+
+
 @dataclass
 class Subtree:
     """A body and everything outboard of it, in its joint frame about the frame's origin."""
@@ -78,7 +86,7 @@ class Subtree:
         first = rot @ child.first
         lin = rot @ child.lin
         tc = constant(t)
-        self.inertia = (self.inertia + rot @ child.inertia @ rot.T
+        self.inertia = (self.inertia + rotated_symmetric(rot, child.inertia)
                         + constant(child.mass * np.array(point_inertia(ca.DM(t))))
                         + 2 * ca.dot(first, tc) * ca.DM.eye(3) - first @ tc.T - tc @ first.T)
         self.first = self.first + first + constant(child.mass * np.asarray(t))
@@ -119,7 +127,7 @@ def composite_momentum(model: pin.Model, theta: ca.SX, rate: ca.SX) -> tuple[ca.
             sub.lin = sub.lin + rate[i - 2] * ca.cross(axis, sub.first)
         subtrees[i] = sub
     whole = subtrees[1]
-    c = whole.first / whole.mass
+    c = whole.first * (1 / whole.mass)
     locked = whole.inertia - whole.mass * point_inertia(c)
     return c, locked, whole.ang - ca.cross(c, whole.lin)
 

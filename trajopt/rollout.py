@@ -60,8 +60,8 @@ def magnus_rotation(w: ca.SX, h: float) -> ca.SX:
     a2 = math.sqrt(15) * h / 3 * (w[:, 2] - w[:, 0])
     a3 = 10 * h / 3 * (w[:, 2] - 2 * w[:, 1] + w[:, 0])
     c1 = bracket(a1, a2)
-    c2 = -bracket(a1, 2 * a3 + c1) / 60
-    return a1 + a3 / 12 + bracket(-20 * a1 - a3 + c1, a2 + c2) / 240
+    c2 = -bracket(a1, 2 * a3 + c1) * (1 / 60)  # products by constants: no divisions
+    return a1 + a3 * (1 / 12) + bracket(-20 * a1 - a3 + c1, a2 + c2) * (1 / 240)
 
 
 def interpolant_coefficients(sigma: float) -> tuple[np.ndarray, dict[tuple[int, int], float]]:
@@ -86,11 +86,12 @@ def interpolant_coefficients(sigma: float) -> tuple[np.ndarray, dict[tuple[int, 
 
 def quat_exp(phi: ca.SX) -> ca.SX:
     """The unit quaternion of the rotation vector φ (rad): (cos(|φ|/2), sin(|φ|/2) φ/|φ|)."""
-    half_sq = ca.dot(phi, phi) / 4
+    half_sq = ca.dot(phi, phi) * 0.25
     half = ca.sqrt(ca.fmax(half_sq, SMALL_ANGLE))
     small = half_sq < SMALL_ANGLE
-    cos = ca.if_else(small, 1 - half_sq / 2 + half_sq**2 / 24, ca.cos(half))
-    sinc = ca.if_else(small, 1 - half_sq / 6 + half_sq**2 / 120, ca.sin(half) / half)
+    cos = ca.if_else(small, 1 - half_sq * 0.5 + half_sq**2 * (1 / 24), ca.cos(half))
+    sinc = ca.if_else(small, 1 - half_sq * (1 / 6) + half_sq**2 * (1 / 120),
+                      ca.sin(half) / half)
     return ca.vertcat(cos, 0.5 * sinc * phi)
 
 

@@ -95,16 +95,18 @@ class Subtree:
         self.lin = self.lin + lin
 
 
-def composite_momentum(model: pin.Model, theta: ca.SX, rate: ca.SX) -> tuple[ca.SX, ...]:
+def composite_momentum(model: pin.Model, local: dict[int, ca.SX],
+                       rate: ca.SX) -> tuple[ca.SX, ...]:
     """System CoM c (m), locked inertia Ĩ about c (kg m²) and angular momentum H̃ θ̇ about c
     (kg m² per unit time of ``rate``) with the base held still, all in Σ_b, by composite bodies.
 
-    Backward over the joints, each subtree is kept in its joint frame about the joint: adding a
-    child costs one rotation by (constant placement) · (rotation about the joint's fixed axis)
-    and a constant shift. Joint j moves its subtree as a rigid body about its axis a_j, which
-    adds J_j a_j θ̇_j (J_j: the subtree's inertia about the joint) to the angular and
-    a_j × M_j θ̇_j (M_j: its first moment) to the linear momentum; moved to the base these give
-    the momentum about the base origin, and about c: h_O − c × p.
+    ``local[i]`` is joint i's frame in its parent's (constant placement · rotation about the
+    joint's fixed axis). Backward over the joints, each subtree is kept in its joint frame about
+    the joint: adding a child costs one rotation by its ``local`` and a constant shift. Joint j
+    moves its subtree as a rigid body about its axis a_j, which adds J_j a_j θ̇_j (J_j: the
+    subtree's inertia about the joint) to the angular and a_j × M_j θ̇_j (M_j: its first
+    moment) to the linear momentum; moved to the base these give the momentum h_O about the
+    base origin, and about c: h_O − c × p.
     """
     children: dict[int, list[int]] = {i: [] for i in range(1, model.njoints)}
     for i in range(2, model.njoints):
@@ -118,9 +120,7 @@ def composite_momentum(model: pin.Model, theta: ca.SX, rate: ca.SX) -> tuple[ca.
                       ca.SX(constant(own)), ca.SX.zeros(3), ca.SX.zeros(3))
         for k in children[i]:
             placement = model.jointPlacements[k]
-            rot = constant(placement.rotation) @ axis_rotation(joint_axis(model, k),
-                                                               theta[k - 2])
-            sub.add_child(subtrees.pop(k), rot, np.array(placement.translation))
+            sub.add_child(subtrees.pop(k), local[k], np.array(placement.translation))
         if i > 1:
             axis = constant(joint_axis(model, i))
             sub.ang = sub.ang + rate[i - 2] * (sub.inertia @ axis)
@@ -196,13 +196,15 @@ class FreeFloatingModel:
         base_inertia = model.inertias[1]
         bodies = {1: Body(ca.SX.eye(3), ca.SX.zeros(3), ca.SX(base_inertia.lever),
                           ca.SX.zeros(3), ca.SX.zeros(3), float(base_inertia.mass))}
+        local = {}  # joint frame in its parent's frame
         for i in range(2, model.njoints):
             parent = bodies[model.parents[i]]
             placement = model.jointPlacements[i]
             j = i - 2
             axis_b = parent.rot @ constant(placement.rotation @ joint_axis(model, i))
-            rot = parent.rot @ constant(placement.rotation) @ axis_rotation(joint_axis(model, i),
-                                                                          theta[j])
+            local[i] = constant(placement.rotation) @ axis_rotation(joint_axis(model, i),
+                                                                    theta[j])
+            rot = parent.rot @ local[i]
             pos = parent.pos + parent.rot @ constant(placement.translation)
             omega = parent.omega + axis_b * rate[j]
             vel_origin = parent.vel_com + ca.cross(parent.omega, pos - parent.com)
@@ -211,7 +213,7 @@ class FreeFloatingModel:
             vel_com = vel_origin + ca.cross(omega, com - pos)
             bodies[i] = Body(rot, pos, com, omega, vel_com, float(inertia.mass))
         links = [bodies[i] for i in range(1, model.njoints)]
-        c, locked, h = composite_momentum(model, theta, rate)
+        c, locked, h = composite_momentum(model, local, rate)
         coupling = ca.jacobian(h, rate)
         vel_c = sum((b.mass * b.vel_com for b in links), ca.SX.zeros(3)) / self.mass
         j_c = ca.jacobian(vel_c, rate)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import bezier, large_motion, robot, theta0
 
-from trajopt.bezier import BezierJoints, bernstein
+from trajopt.bezier import BezierJoints, bernstein, derivative_basis
 
 
 def test_decision_vector_sizes():
@@ -131,6 +131,18 @@ def test_symbolic_and_numeric_maps_agree(end, rng):
     np.testing.assert_allclose(p_sym, bz.control_points(x), atol=1e-14)
     np.testing.assert_allclose(g_sym.ravel(), bz.hull_conditions(x), atol=1e-12)
 
+
+
+@pytest.mark.parametrize("end", ["rest", "velocity", "free"])
+def test_sample_kernel_is_the_curve_and_its_derivatives(end, rng):
+    bz = bezier("dasr7", end=end, tf_mode="variable")
+    x = rng.uniform(bz.lower_bounds, bz.upper_bounds)
+    tau = np.concatenate([[0.0, 1.0], rng.uniform(0.0, 1.0, 9)])
+    outputs = bz.sample_kernel((tau, 0), (tau[::-1], 1), (tau, 2))(x)
+    p = bz.control_points(x)
+    for out, (times, order) in zip(outputs, [(tau, 0), (tau[::-1], 1), (tau, 2)], strict=True):
+        expected = p @ derivative_basis(bz.degree, times, order)
+        np.testing.assert_allclose(np.array(out), expected, rtol=1e-13, atol=1e-12)
 
 def test_bad_bezier_inputs():
     r = robot("dasr7")

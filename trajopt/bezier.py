@@ -185,6 +185,26 @@ class BezierJoints:
         flat = x @ self._m.T + self._c
         return flat.reshape(x.shape[:-1] + (self.n_joints, self.degree + 1))
 
+    def sample_kernel(self, *samples: tuple[np.ndarray, int]) -> ca.Function:
+        """x → for each (τ, order) of ``samples`` dᵒʳᵈᵉʳθ/dτᵒʳᵈᵉʳ at the normalised times τ
+        (n_joints × len(τ)), as one SX kernel.
+
+        The product of the control points with a dense basis costs n+1 products per joint and
+        time; composed with the affine map x → P beforehand, each sample of a joint sums over
+        that joint's variables only (3 instead of 8 for rest-to-rest curves of degree 7).
+        """
+        x = ca.SX.sym("x", self.n_var)
+        m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c[j, k]
+        c = self._c.reshape(self.n_joints, self.degree + 1)
+        out = []
+        for tau, order in samples:
+            basis = derivative_basis(self.degree, np.asarray(tau, dtype=float), order)
+            lin = np.einsum("kt,jkv->tjv", basis, m).reshape(-1, m.shape[2])
+            offset = np.einsum("kt,jk->tj", basis, c).reshape(-1)
+            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin)), x) + ca.DM(offset),
+                                  self.n_joints, basis.shape[1]))
+        return ca.Function("bezier_samples", [x], out)
+
     def decision_vector(self, control_points: np.ndarray, tf: float | None = None) -> np.ndarray:
         """The x whose control points are ``control_points`` (left inverse of the affine map)."""
         p = np.asarray(control_points, dtype=float).reshape(-1)

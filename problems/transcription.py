@@ -27,7 +27,7 @@ from numpy.polynomial.legendre import leggauss
 from problems.options import DEG, Options
 from problems.problem import NLP
 from problems.statement import Scenario
-from trajopt.bezier import BezierJoints, bernstein, derivative_basis
+from trajopt.bezier import BezierJoints, derivative_basis
 from trajopt.distance import capsule_pairs, segment_box, segment_segment
 from trajopt.kinematics import FreeFloatingModel
 from trajopt.robot import Robot
@@ -108,7 +108,11 @@ class BezierShooting:
         terms (in the order of :attr:`term_names`) of x executed in tf seconds."""
         opts, sc, bz = self.options, self.scenario, self.bezier
         p = bz.control_points(x)
-        att = self.rollout_model.attitude(p)
+        check = np.linspace(0.0, 1.0, opts.check_times)[1:]  # θ(0) = θ₀ is not a variable
+        gauss = self.rollout_model.gauss
+        samples = bz.sample_kernel((gauss, 0), (gauss, 1),
+                                   *[(check, 0)] * (self.clearance is not None))(x)
+        att = self.rollout_model.attitude(p, nodes=samples[:2])
         theta_f, quat_f = p[:, -1], att["quat"][:, -1]
         _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
         terms: dict[str, ca.MX] = {}
@@ -151,10 +155,8 @@ class BezierShooting:
             residuals.append(ca.fmax(excess, 0) ** 2)
         collision: list[ca.MX] = []
         if self.clearance is not None:
-            tau = np.linspace(0.0, 1.0, opts.check_times)[1:]  # θ(0) = θ₀ is not a variable
             start = self.clearance(sc.theta0)
-            clear = ca.horzcat(start, self.clearance.map(len(tau))(
-                ca.mtimes(p, ca.DM(bernstein(opts.degree, tau)))))
+            clear = ca.horzcat(start, self.clearance.map(len(check))(samples[2]))
             terms["d_min"] = ca.mmin(clear)
             collision.append(ca.vec((opts.d_safe - clear) / CLEARANCE_SCALE))
         nodes, weights = leggauss(opts.degree)

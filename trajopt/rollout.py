@@ -156,20 +156,23 @@ class Rollout:
         self.model, self.degree, self.steps = model, int(degree), int(steps)
         self.threads = threads or os.cpu_count() or 1
         self.tau, self.weights = sample_grid(self.steps)
+        self.gauss = ((np.arange(self.steps)[:, None] + GAUSS_NODES) / self.steps).ravel()
         self.poses = pose_kernel(model)
         self.function = self._build()
         self._compiled: ca.Function | None = None
         self._batched: dict[bool, BatchedFunction] = {}
 
-    def attitude(self, p: ca.MX) -> dict[str, ca.MX]:
+    def attitude(self, p: ca.MX, nodes: tuple[ca.MX, ca.MX] | None = None) -> dict[str, ca.MX]:
         """MX expressions for control points ``p``: ``quat`` (4 × K) at the samples
         :attr:`tau`, ``omega`` (3 × 3N) at the Gauss nodes, and ``r_g`` (the fixed system CoM
-        in Σ_I). ∫₀¹ f dτ ≈ f(quat) @ :attr:`weights` for smooth f of the attitude."""
-        n, steps = self.degree, self.steps
-        gauss = ((np.arange(steps)[:, None] + GAUSS_NODES) / steps).ravel()
-        theta = ca.mtimes(p, ca.DM(bernstein(n, gauss)))
-        dtheta = ca.mtimes(p, ca.DM(derivative_basis(n, gauss, 1)))
-        omega = self.model.base_omega.map(3 * steps)(theta, dtheta)
+        in Σ_I). ∫₀¹ f dτ ≈ f(quat) @ :attr:`weights` for smooth f of the attitude.
+        ``nodes``: θ and dθ/dτ (n × 3N) at :attr:`gauss` if the caller has them (default: from
+        ``p``)."""
+        steps = self.steps
+        if nodes is None:
+            nodes = (ca.mtimes(p, ca.DM(bernstein(self.degree, self.gauss))),
+                     ca.mtimes(p, ca.DM(derivative_basis(self.degree, self.gauss, 1))))
+        omega = self.model.base_omega.map(3 * steps)(*nodes)
         q0 = ca.DM([1.0, 0.0, 0.0, 0.0])
         ends, nodes = magnus_step(steps).mapaccum("magnus", steps)(q0, omega)
         starts = ca.horzcat(q0, ends[:, :-1])

@@ -33,7 +33,10 @@ def segment_segment(p1: ca.SX, q1: ca.SX, p2: ca.SX, q2: ca.SX) -> ca.SX:
     """Distance between segments [p1, q1] and [p2, q2] of positive length (closest-point method).
 
     The unconstrained closest parameters are clamped to the segments and the other parameter is
-    re-projected (Ericson, *Real-Time Collision Detection*, §5.1.9); the result is exact.
+    re-projected (Ericson, *Real-Time Collision Detection*, §5.1.9); the result is exact. The
+    re-projection is done whether or not t was clamped: for an unclamped t the pair is already
+    optimal, so s is the projection of t's point onto the first segment (to rounding), and no
+    data-dependent branch is left.
     """
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e = ca.dot(d1, d1), ca.dot(d2, d2)
@@ -42,7 +45,7 @@ def segment_segment(p1: ca.SX, q1: ca.SX, p2: ca.SX, q2: ca.SX) -> ca.SX:
     s = ca.if_else(denom > PARALLEL_EPS * a * e, _clamp01((b * f - c * e) / denom), 0.0)
     t = (b * s + f) / e
     t_in = _clamp01(t)
-    s = ca.if_else(t == t_in, s, _clamp01((b * t_in - c) / a))  # re-project if clamped
+    s = _clamp01((b * t_in - c) / a)
     gap = r + s * d1 - t_in * d2
     return ca.sqrt(ca.fmax(ca.dot(gap, gap), TINY))
 
@@ -74,8 +77,8 @@ def segment_box(p: ca.SX, q: ca.SX, half: np.ndarray) -> ca.SX:
         w.append(d[i] * d[i])
     first = ca.fmax(ca.fmax(a[0], a[1]), a[2])  # A: both are ends of moving axes
     last = ca.fmin(ca.fmin(b[0], b[1]), b[2])  # B
-    w_first = ca.if_else(a[0] == first, w[0], ca.if_else(a[1] == first, w[1], w[2]))
-    w_last = ca.if_else(b[0] == last, w[0], ca.if_else(b[1] == last, w[1], w[2]))
+    w_first = sum(w[i] * (a[i] == first) for i in range(3))  # products, not branches; tied
+    w_last = sum(w[i] * (b[i] == last) for i in range(3))  # axes share the same state
     s2 = (w_first * first + w_last * last) / (w_first + w_last)
     root = sum(w[i] * _clamp(s2, a[i], b[i]) for i in range(3)) / (w[0] + w[1] + w[2])
     s = _clamp01(ca.if_else(first > last, root, _clamp(0.5, first, last)))

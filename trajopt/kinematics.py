@@ -167,7 +167,7 @@ class FreeFloatingModel:
         self.locked_inertia = ca.Function("locked_inertia", [theta], [e["I"]],
                                           ["theta"], ["I"])
         self.coupling = ca.Function("coupling", [theta], [e["H"]], ["theta"], ["H"])
-        self.base_omega = ca.Function("base_omega", [theta, rate], [e["omega_b"]],
+        self.base_omega = ca.Function("base_omega", [theta, rate], [ca.cse(e["omega_b"])],
                                       ["theta", "theta_dot"], ["omega_b"])
         self.base_twist = ca.Function("base_twist", [theta, rate],
                                       [ca.vertcat(e["v_b"], e["omega_b"])],

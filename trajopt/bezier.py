@@ -179,11 +179,31 @@ class BezierJoints:
         (n_joints, n+1); for a CasADi column x an (n_joints × (n+1)) CasADi matrix.
         """
         if isinstance(x, ca.SX | ca.MX | ca.DM):
-            flat = ca.mtimes(ca.DM(self._m), x) + ca.DM(self._c)
+            flat = ca.mtimes(ca.sparsify(ca.DM(self._m)), x) + ca.DM(self._c)
             return ca.reshape(flat, self.degree + 1, self.n_joints).T
         x = np.asarray(x, dtype=float)
         flat = x @ self._m.T + self._c
         return flat.reshape(x.shape[:-1] + (self.n_joints, self.degree + 1))
+
+    def sample_kernel(self, *samples: tuple[np.ndarray, int]) -> ca.Function:
+        """x → for each (τ, order) of ``samples`` dᵒʳᵈᵉʳθ/dτᵒʳᵈᵉʳ at the normalised times τ
+        (n_joints × len(τ)), as one SX kernel.
+
+        The product of the control points with a dense basis costs n+1 products per joint and
+        time; composed with the affine map x → P beforehand, each sample of a joint sums over
+        that joint's variables only (3 instead of 8 for rest-to-rest curves of degree 7).
+        """
+        x = ca.SX.sym("x", self.n_var)
+        m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c[j, k]
+        c = self._c.reshape(self.n_joints, self.degree + 1)
+        out = []
+        for tau, order in samples:
+            basis = derivative_basis(self.degree, np.asarray(tau, dtype=float), order)
+            lin = np.einsum("kt,jkv->tjv", basis, m).reshape(-1, m.shape[2])
+            offset = np.einsum("kt,jk->tj", basis, c).reshape(-1)
+            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin)), x) + ca.DM(offset),
+                                  self.n_joints, basis.shape[1]))
+        return ca.Function("bezier_samples", [x], out)
 
     def decision_vector(self, control_points: np.ndarray, tf: float | None = None) -> np.ndarray:
         """The x whose control points are ``control_points`` (left inverse of the affine map)."""
@@ -250,7 +270,7 @@ class BezierJoints:
         rows = []
         for a, b, power in self._hull:
             if symbolic:
-                rows.append((ca.mtimes(ca.DM(a), x) + ca.DM(b)) / tf**power - 1)
+                rows.append((ca.mtimes(ca.sparsify(ca.DM(a)), x) + ca.DM(b)) / tf**power - 1)
             else:
                 lin = np.asarray(x, dtype=float) @ a.T + b
                 rows.append(lin / np.asarray(tf, dtype=float)[..., None] ** power - 1)

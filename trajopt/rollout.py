@@ -60,8 +60,8 @@ def magnus_rotation(w: ca.SX, h: float) -> ca.SX:
     a2 = math.sqrt(15) * h / 3 * (w[:, 2] - w[:, 0])
     a3 = 10 * h / 3 * (w[:, 2] - 2 * w[:, 1] + w[:, 0])
     c1 = bracket(a1, a2)
-    c2 = -bracket(a1, 2 * a3 + c1) / 60
-    return a1 + a3 / 12 + bracket(-20 * a1 - a3 + c1, a2 + c2) / 240
+    c2 = -bracket(a1, 2 * a3 + c1) * (1 / 60)  # products by constants: no divisions
+    return a1 + a3 * (1 / 12) + bracket(-20 * a1 - a3 + c1, a2 + c2) * (1 / 240)
 
 
 def interpolant_coefficients(sigma: float) -> tuple[np.ndarray, dict[tuple[int, int], float]]:
@@ -86,11 +86,12 @@ def interpolant_coefficients(sigma: float) -> tuple[np.ndarray, dict[tuple[int, 
 
 def quat_exp(phi: ca.SX) -> ca.SX:
     """The unit quaternion of the rotation vector φ (rad): (cos(|φ|/2), sin(|φ|/2) φ/|φ|)."""
-    half_sq = ca.dot(phi, phi) / 4
+    half_sq = ca.dot(phi, phi) * 0.25
     half = ca.sqrt(ca.fmax(half_sq, SMALL_ANGLE))
     small = half_sq < SMALL_ANGLE
-    cos = ca.if_else(small, 1 - half_sq / 2 + half_sq**2 / 24, ca.cos(half))
-    sinc = ca.if_else(small, 1 - half_sq / 6 + half_sq**2 / 120, ca.sin(half) / half)
+    cos = ca.if_else(small, 1 - half_sq * 0.5 + half_sq**2 * (1 / 24), ca.cos(half))
+    sinc = ca.if_else(small, 1 - half_sq * (1 / 6) + half_sq**2 * (1 / 120),
+                      ca.sin(half) / half)
     return ca.vertcat(cos, 0.5 * sinc * phi)
 
 
@@ -155,20 +156,23 @@ class Rollout:
         self.model, self.degree, self.steps = model, int(degree), int(steps)
         self.threads = threads or os.cpu_count() or 1
         self.tau, self.weights = sample_grid(self.steps)
+        self.gauss = ((np.arange(self.steps)[:, None] + GAUSS_NODES) / self.steps).ravel()
         self.poses = pose_kernel(model)
         self.function = self._build()
         self._compiled: ca.Function | None = None
         self._batched: dict[bool, BatchedFunction] = {}
 
-    def attitude(self, p: ca.MX) -> dict[str, ca.MX]:
+    def attitude(self, p: ca.MX, nodes: tuple[ca.MX, ca.MX] | None = None) -> dict[str, ca.MX]:
         """MX expressions for control points ``p``: ``quat`` (4 × K) at the samples
         :attr:`tau`, ``omega`` (3 × 3N) at the Gauss nodes, and ``r_g`` (the fixed system CoM
-        in Σ_I). ∫₀¹ f dτ ≈ f(quat) @ :attr:`weights` for smooth f of the attitude."""
-        n, steps = self.degree, self.steps
-        gauss = ((np.arange(steps)[:, None] + GAUSS_NODES) / steps).ravel()
-        theta = ca.mtimes(p, ca.DM(bernstein(n, gauss)))
-        dtheta = ca.mtimes(p, ca.DM(derivative_basis(n, gauss, 1)))
-        omega = self.model.base_omega.map(3 * steps)(theta, dtheta)
+        in Σ_I). ∫₀¹ f dτ ≈ f(quat) @ :attr:`weights` for smooth f of the attitude.
+        ``nodes``: θ and dθ/dτ (n × 3N) at :attr:`gauss` if the caller has them (default: from
+        ``p``)."""
+        steps = self.steps
+        if nodes is None:
+            nodes = (ca.mtimes(p, ca.DM(bernstein(self.degree, self.gauss))),
+                     ca.mtimes(p, ca.DM(derivative_basis(self.degree, self.gauss, 1))))
+        omega = self.model.base_omega.map(3 * steps)(*nodes)
         q0 = ca.DM([1.0, 0.0, 0.0, 0.0])
         ends, nodes = magnus_step(steps).mapaccum("magnus", steps)(q0, omega)
         starts = ca.horzcat(q0, ends[:, :-1])

@@ -26,10 +26,11 @@ from trajopt.codegen import LARGE_FLAGS, compile_function
 DEFAULTS = {
     "hessian": "exact",
     "max_iterations": 500,
-    "tol": 1e-8,
+    "tol": 1e-5,
     "constr_viol_tol": 1e-8,
     "max_time": None,
     "multistart": 1,
+    "spread": 0.1,
     "feasibility_tol": 1e-6,
     "print_level": 0,
     "compiled": True,
@@ -45,9 +46,13 @@ class Ipopt:
     ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
 
     Options (defaults in brackets): hessian [``"exact"`` or ``"limited-memory"``];
-    max_iterations [500] per start; tol [1e-8]; constr_viol_tol [1e-8]; max_time [None] (s, per
+    max_iterations [500] per start; tol [1e-5] (IPOPT's scaled NLP error: dual infeasibility
+    in units of the NLP's cost, (1°)² or s, per unit of x); constr_viol_tol [1e-8] (the
+    constraint rows, unscaled); max_time [None] (s, per
     start); multistart [1] (M starts: the given x0 or the default guess first, then random
-    points drawn with the seed); feasibility_tol [1e-6] (for the result's ``feasible``);
+    points drawn with the seed); spread [0.1] (the random starts: the first start plus uniform
+    offsets within ± spread × half the box's width per variable, clipped to the box; 2 covers
+    the whole box); feasibility_tol [1e-6] (for the result's ``feasible``);
     print_level [0]; compiled [True] (the gradient, constraint Jacobian and Lagrangian Hessian
     that IPOPT calls are generated as C, compiled in parallel once and cached on disk: about 15x
     faster than CasADi's VM after a first build of about 15-30 s per dual-arm problem);
@@ -64,6 +69,7 @@ class Ipopt:
         opt.number("constr_viol_tol", o["constr_viol_tol"])
         opt.number("max_time", o["max_time"], optional=True)
         opt.integer("multistart", o["multistart"], 1)
+        opt.number("spread", o["spread"])
         opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
         opt.integer("print_level", o["print_level"], 0)
         if not isinstance(o["compiled"], bool):
@@ -83,10 +89,15 @@ class Ipopt:
             o = self.options
             # bound_relax_factor 0: IPOPT's default relaxes bounds by 1e-8, and the final point,
             # put back on them, then missed squared task rows by up to 1e-5
+            # the adaptive barrier, capped at 1e-3: the monotone one spent ~90 iterations of
+            # dual_arm_reach at μ = 0.1, where ~800 barrier terms outweigh a cost of ~1 (1°)²;
+            # uncapped, the adaptive μ rose to 3 on dual_arm_reactionless (166 iterations, 55
+            # capped). tol 1e-5: the last ~40 iterations to 1e-8 of dual_arm_reach moved Φ_int
+            # from 4.0e-6 to 1.8e-6 (1°)² along a flat valley
             ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
                      "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
                      "hessian_approximation": o["hessian"], "bound_relax_factor": 0.0,
-                     "sb": "yes"}
+                     "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes"}
             if o["max_time"] is not None:
                 ipopt["max_wall_time"] = float(o["max_time"])
             ipopt.update(o["ipopt_options"] or {})
@@ -123,8 +134,11 @@ class Ipopt:
             x0 = (problem.lower + problem.upper) / 2
         starts = [problem.check_point(x0, "x0")]
         rng = np.random.default_rng(seed)
-        starts += list(rng.uniform(problem.lower, problem.upper,
-                                   size=(self.options["multistart"] - 1, problem.n_var)))
+        # near the first start: from uniform points over the box, IPOPT was still far from
+        # feasible after 80 iterations of dual_arm_reach, and had run into its 1000-iteration cap
+        offsets = rng.uniform(-1.0, 1.0, size=(self.options["multistart"] - 1, problem.n_var))
+        half = self.options["spread"] * (problem.upper - problem.lower) / 2
+        starts += list(np.clip(starts[0] + offsets * half, problem.lower, problem.upper))
         runs = [self._run(problem, nlp, solver, x) for x in starts]
         i = best_index([r["f"] for r in runs], [r["violation"] for r in runs])
         best = runs[i]

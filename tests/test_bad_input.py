@@ -151,3 +151,9 @@ def test_ipopt_options_are_checked_by_ipopt_before_any_work():
                                          "mu_strategy"):
         solvers.Hybrid(ipopt={"ipopt_options": {"mu_strategy": "bogus"}})
     assert solvers.Ipopt(ipopt_options={"mu_strategy": "adaptive"}).options["ipopt_options"]
+
+
+@pytest.mark.parametrize("spread", [0.0, -0.1, float("nan"), "0.1"])
+def test_ipopt_spread_of_the_random_starts_is_checked(spread):
+    with pytest.raises(ValueError, match="option spread "):
+        solvers.Ipopt(multistart=3, spread=spread)

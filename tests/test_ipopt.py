@@ -38,41 +38,35 @@ def test_nlp_derivatives_match_finite_differences():
 
 def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations():
     p = problems.get("single_arm_reach")
-    r = Ipopt().solve(p)
-    assert r.status == "Solve_Succeeded" and r.nit <= 100  # 36 measured
+    r = Ipopt(max_iterations=1000).solve(p)
+    assert r.status == "Solve_Succeeded" and r.nit <= 100  # 35 measured
     m = p.metrics(r.x, torques=False)
     assert m["success"]
     assert m["violation"] <= 1e-8  # IPOPT's constr_viol_tol, on every row (was 7.7e-7)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, iterations", [("dual_arm_reactionless", 100),
-                                              ("dual_arm_capture", 200),
-                                              ("dual_arm_reach", 350)])
-def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name, iterations):
-    """Measured 51, 147 and 294 iterations (dual_arm_reach creeps towards Φ_int ≈ 2e-6 deg²
-    for its last two hundred)."""
+@pytest.mark.parametrize("name", ["dual_arm_reactionless", "dual_arm_capture", "dual_arm_reach"])
+def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name):
+    """IPOPT's own convergence test within 100 iterations (the cap is 1000); measured 53, 81
+    and 71 (with the monotone barrier and tol 1e-8: 51, 169 and 301)."""
     p = problems.get(name)
     r = Ipopt(max_iterations=1000).solve(p)
-    assert r.status == "Solve_Succeeded" and r.nit <= iterations
+    assert r.status == "Solve_Succeeded" and r.nit <= 100
     assert p.metrics(r.x, torques=False)["success"]
 
 
 @pytest.mark.slow
 def test_multistart_reports_every_start_of_dual_arm_reach():
-    """Every start's IPOPT status and iterations are reported. The default guess converges;
-    the random starts are not all solved (with the Magnus rollout one of the two seed-0 random
-    starts stops at the 1000-iteration cap), so only the best start is asserted a success."""
+    """Every start's IPOPT status and iterations are reported, and every start (the default
+    guess, then two random starts near it) ends on IPOPT's own convergence test within 100
+    iterations (the cap is 1000)."""
     p = problems.get("dual_arm_reach")
     r = Ipopt(multistart=3, max_iterations=1000).solve(p, seed=0)
     assert len(r.info["starts"]) == 3
-    first = r.info["starts"][0]  # the default guess
-    assert first["status"] == "Solve_Succeeded" and first["iterations"] <= 350
     for start in r.info["starts"]:
-        assert start["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level",
-                                   "Maximum_Iterations_Exceeded", "Infeasible_Problem_Detected",
-                                   "Restoration_Failed")
-        assert 0 < start["iterations"] <= 1000
+        assert start["status"] == "Solve_Succeeded" and 0 < start["iterations"] <= 100
+        assert start["violation"] == 0
     assert r.nit == sum(s["iterations"] for s in r.info["starts"])
     assert r.status == r.info["starts"][r.info["best_start"]]["status"]
     assert r.success and p.metrics(r.x, torques=False)["success"]

@@ -92,8 +92,8 @@ class Ipopt:
             # the adaptive barrier, capped at 1e-3: the monotone one spent ~90 iterations of
             # dual_arm_reach at μ = 0.1, where ~800 barrier terms outweigh a cost of ~1 (1°)²;
             # uncapped, the adaptive μ rose to 3 on dual_arm_reactionless (166 iterations, 55
-            # capped). tol 1e-5: the last ~40 iterations to 1e-8 of dual_arm_reach moved Φ_int
-            # from 4.0e-6 to 1.8e-6 (1°)² along a flat valley
+            # capped). tol 1e-5: dual_arm_reach meets it at iteration 71 (Φ_int 4.0e-6 (1°)²),
+            # then creeps along a flat valley (1.8e-6 at iteration 108, short of 1e-8)
             ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
                      "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
                      "hessian_approximation": o["hessian"], "bound_relax_factor": 0.0,

@@ -60,7 +60,7 @@ def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name):
 def test_multistart_reports_every_start_of_dual_arm_reach():
     """Every start's IPOPT status and iterations are reported, and every start (the default
     guess, then two random starts near it) ends on IPOPT's own convergence test within 100
-    iterations (the cap is 1000)."""
+    iterations (the cap is 1000); measured 71, 92 and 62."""
     p = problems.get("dual_arm_reach")
     r = Ipopt(multistart=3, max_iterations=1000).solve(p, seed=0)
     assert len(r.info["starts"]) == 3

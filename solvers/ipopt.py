@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import io
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import casadi as ca
 import numpy as np
@@ -21,7 +20,7 @@ from problems.problem import Problem
 from solvers import options as opt
 from solvers.feasibility import best_index, violation
 from solvers.result import Result, judge
-from trajopt.codegen import LARGE_FLAGS, compile_function
+from trajopt.codegen import DERIVATIVE_FLAGS, compile_functions
 
 DEFAULTS = {
     "hessian": "exact",
@@ -98,12 +97,11 @@ class Ipopt:
             settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
             if o["compiled"]:
-                needed = [(option, solver.get_function(name)) for option, name in DERIVATIVES
+                needed = [(option, name) for option, name in DERIVATIVES
                           if option != "hess_lag" or o["hessian"] == "exact"]
-                with ThreadPoolExecutor(len(needed)) as pool:  # gcc runs in parallel
-                    built = pool.map(lambda fn: compile_function(fn, LARGE_FLAGS),
-                                     [fn for _, fn in needed])
-                    compiled = dict(zip([option for option, _ in needed], built, strict=True))
+                built = compile_functions([solver.get_function(name) for _, name in needed],
+                                          DERIVATIVE_FLAGS)
+                compiled = dict(zip([option for option, _ in needed], built, strict=True))
                 solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})
             self._solvers[key] = (problem, nlp, solver)
         return self._solvers[key][1:]

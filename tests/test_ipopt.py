@@ -36,6 +36,24 @@ def test_nlp_derivatives_match_finite_differences():
             j_g[:, i]).max()))
 
 
+
+def test_compiled_derivatives_match_the_virtual_machine():
+    """The gradient, constraint Jacobian and Lagrangian Hessian that IPOPT calls, compiled into
+    one library, against the same Functions on CasADi's VM."""
+    p = problems.get("single_arm_reach")
+    compiled, vm = Ipopt()._solver(p)[1], Ipopt(compiled=False)._solver(p)[1]
+    nlp, rng = p.nlp(), np.random.default_rng(3)
+    x = rng.uniform(p.lower, p.upper)
+    z = np.clip(nlp.to_z(x, p.execution_time(x)), nlp.lbz, nlp.ubz)
+    for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
+        fast, slow = compiled.get_function(name), vm.get_function(name)
+        assert fast.is_a("External") and not slow.is_a("External")
+        args = [z if fast.name_in(i) == "x" else rng.normal(size=fast.sparsity_in(i).shape)
+                for i in range(fast.n_in())]
+        for a, b in zip(fast.call(args), slow.call(args), strict=True):
+            a, b = np.array(a), np.array(b)
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(b).max()))
+
 def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations():
     p = problems.get("single_arm_reach")
     r = Ipopt().solve(p)

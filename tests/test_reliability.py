@@ -14,6 +14,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from experiments import runs, sweep
@@ -122,6 +123,28 @@ def test_interrupted_build_leaves_no_temporary_file(tmp_path):
     _check(_probe(tmp_path), external=True)
     assert not stale.exists()
 
+
+
+def test_functions_sharing_a_kernel_are_compiled_into_one_library(tmp_path, monkeypatch):
+    """The gradient and Hessian of f(x) = sin(x0) x1 + x0², both calling one SX kernel: one
+    library, against the closed forms."""
+    import casadi as ca
+
+    from trajopt.codegen import compile_functions
+    monkeypatch.setenv("TRAJOPT_CACHE", str(tmp_path))
+    xs, x = ca.SX.sym("x", 2), ca.MX.sym("x", 2)
+    kernel = ca.Function("shared_probe", [xs], [ca.sin(xs[0]) * xs[1] + xs[0] ** 2])
+    f = kernel(x)
+    gradient = ca.Function("probe_gradient", [x], [ca.gradient(f, x)])
+    hessian = ca.Function("probe_hessian", [x], [ca.hessian(f, x)[0]])
+    built = compile_functions([gradient, hessian])
+    assert all(fn.is_a("External") for fn in built)
+    assert len(list((tmp_path / "codegen").glob("*.so"))) == 1
+    a, b = 0.5, 2.0
+    np.testing.assert_allclose(np.array(built[0]([a, b])).ravel(),
+                               [np.cos(a) * b + 2 * a, np.sin(a)], rtol=1e-14)
+    np.testing.assert_allclose(np.array(built[1]([a, b])),
+                               [[2 - np.sin(a) * b, np.cos(a)], [np.cos(a), 0.0]], rtol=1e-14)
 
 # -- sweeps: faults, locks, damaged files ---------------------------------------------------------
 

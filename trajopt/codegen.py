@@ -33,7 +33,7 @@ import platformdirs
 
 FAST_FLAGS = ("-O2", "-ffinite-math-only", "-fno-signed-zeros")
 PORTABLE_FLAGS = ("-O2",)
-LARGE_FLAGS = ("-O1",)  # for megabytes of derivative code: -O2 takes minutes longer to build
+DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, built in 2/3 the time
 
 
 def cache_dir() -> Path:
@@ -164,9 +164,9 @@ def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> st
     return None
 
 
-def _load(name: str, lib: Path) -> ca.Function | None:
+def _load(names: list[str], lib: Path) -> list[ca.Function] | None:
     try:
-        return ca.external(name, str(lib))
+        return [ca.external(name, str(lib)) for name in names]
     except RuntimeError:
         return None
 
@@ -180,12 +180,24 @@ def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS) -> ca
     is retried with the portable ``-O2``; if that fails too (or the cache cannot be written),
     ``fn`` runs on the VM, with a warning.
     """
+    return compile_functions([fn], flags)[0]
+
+
+def compile_functions(fns: list[ca.Function],
+                      flags: tuple[str, ...] = FAST_FLAGS) -> list[ca.Function]:
+    """``fns`` compiled into one library, as :func:`compile_function` does for one Function.
+
+    The functions that several of them call (for example the kernels inside both a Jacobian
+    and a Hessian) are generated and compiled once: the IPOPT derivatives of ``dual_arm_reach``
+    are 3.7 MB of C in one file against 5.0 MB in three.
+    """
     compiler = find_compiler()
     if compiler is None:
         warnings.warn("no C compiler found; CasADi functions run on the virtual machine "
                       "(slower)", RuntimeWarning, stacklevel=2)
-        return fn
-    name = fn.name()
+        return list(fns)
+    names = [fn.name() for fn in fns]
+    name = "_".join(names)
     error = None
     try:
         directory = cache_dir()
@@ -193,7 +205,8 @@ def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS) -> ca
         directory, error = None, f"cache directory unusable: {exc}"
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-        gen.add(fn)
+        for fn in fns:
+            gen.add(fn)
         source = Path(gen.generate(tmp + os.sep))
         code = source.read_text()
         for attempt in (flags, PORTABLE_FLAGS) if directory is not None else ():
@@ -206,11 +219,11 @@ def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS) -> ca
                     error = _build(compiler, attempt, source, lib)
                     if error is not None:
                         break
-                loaded = _load(name, lib)
+                loaded = _load(names, lib)
                 if loaded is not None:
                     return loaded
-                error = f"{lib} does not load as {name}"
+                error = f"{lib} does not load as {', '.join(names)}"
                 _discard(lib)
     warnings.warn(f"compiling {name} failed, using the virtual machine: {error}",
                   RuntimeWarning, stacklevel=2)
-    return fn
+    return list(fns)

@@ -222,18 +222,21 @@ def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
     return outcome
 
 
-def _preparations(pending: list[RunSpec]) -> list[tuple[str, dict, list[dict]]]:
-    """Per scenario (with options) of the pending runs: the IPOPT settings that need building."""
-    needs: dict[str, tuple[str, dict, list[dict]]] = {}
+def _preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dict]],
+                                                         list[RunSpec]]]:
+    """Per scenario (with options) of the pending runs: what to build (the scenario, its options
+    and the IPOPT settings that need building), and the runs that need it."""
+    needs: dict[str, tuple[tuple[str, dict, list[dict]], list[RunSpec]]] = {}
     for spec in pending:
         key = json.dumps([spec.scenario, spec.scenario_options], sort_keys=True)
-        entry = needs.setdefault(key, (spec.scenario, spec.scenario_options, []))
+        build, specs = needs.setdefault(key, ((spec.scenario, spec.scenario_options, []), []))
+        specs.append(spec)
         settings = spec.solver_options if spec.solver_type == "Ipopt" else \
             spec.solver_options.get("ipopt", {}) if spec.solver_type == "Hybrid" else None
         if settings is not None and settings.get("compiled", True):
-            build = {"hessian": settings.get("hessian", "exact")}
-            if build not in entry[2]:
-                entry[2].append(build)
+            ipopt = {"hessian": settings.get("hessian", "exact")}
+            if ipopt not in build[2]:
+                build[2].append(ipopt)
     return list(needs.values())
 
 
@@ -246,13 +249,14 @@ def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,
         pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context,
                                    initializer=_worker_start, initargs=(os.getpid(),))
         try:
-            builds = [pool.submit(runs.prepare, *p, threads)
-                      for p in _preparations(list(todo.values()))]
+            builds = {pool.submit(runs.prepare, *build, threads): specs
+                      for build, specs in _preparations(list(todo.values()))}
+            futures = {}
             for future in tqdm(as_completed(builds), total=len(builds), desc="building kernels",
                                unit="scenario", disable=not progress, leave=False):
-                future.result()
-            futures = {pool.submit(runs.execute, spec, name, threads): spec.id
-                       for spec in todo.values()}
+                future.result()  # a scenario's runs start while the others' kernels build
+                futures.update({pool.submit(runs.execute, spec, name, threads): spec.id
+                                for spec in builds[future]})
             for future in as_completed(futures):
                 record, arrays = future.result()
                 keep(record, arrays)
@@ -294,8 +298,8 @@ def _on_dask(address: str, pending: list[RunSpec], name: str, threads: int, keep
     from distributed import as_completed as dask_completed
 
     with Client(address, set_as_default=False) as client:
-        builds = [client.submit(runs.prepare, *p, threads, pure=False)
-                  for p in _preparations(pending)]
+        builds = [client.submit(runs.prepare, *build, threads, pure=False)
+                  for build, _ in _preparations(pending)]
         client.gather(builds)
         futures = {client.submit(runs.execute, spec, name, threads, pure=False): spec
                    for spec in pending}

@@ -48,8 +48,9 @@ class Ipopt:
     start); multistart [1] (M starts: the given x0 or the default guess first, then random
     points drawn with the seed); feasibility_tol [1e-6] (for the result's ``feasible``);
     print_level [0]; compiled [True] (the gradient, constraint Jacobian and Lagrangian Hessian
-    that IPOPT calls are generated as C, compiled in parallel once and cached on disk: about 15x
-    faster than CasADi's VM after a first build of about 15-30 s per dual-arm problem);
+    that IPOPT calls are generated as C into one library, built once at -Og and cached on disk:
+    on dual_arm_reach a Hessian takes 42 ms against 0.41 s on CasADi's VM, after a first build
+    of about 15 s of gcc);
     ipopt_options [None] (more IPOPT options, passed through).
     """
 

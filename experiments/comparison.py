@@ -2,10 +2,11 @@
 
 Reads the summary table of a sweep (``trajopt run peers``: per scenario × solver) and the
 per-variant summaries of :mod:`experiments.bench_constrained` runs (CEC 2006, one or more files),
-and writes ``<out>/comparison.{csv,md}``: one row per solver; per scenario its SPEC §4 success (%),
-median and best (successful) objective, median evaluations and median wall time; on CEC 2006 its success (%) and the problems it
-never solved. A solver with no row in one source has empty cells there (IPOPT and the Hybrid need
-an NLP view with exact derivatives, which the CEC functions do not have).
+and writes ``<out>/comparison.{csv,md}``: one row per solver; per scenario its SPEC §4 success
+(%), median and best (successful) objective, median evaluations and median wall time; on CEC 2006
+its success (%) and the problems it never solved. A solver with no row in one source has empty
+cells there (IPOPT and the Hybrid need an NLP view with exact derivatives, which the CEC functions
+do not have).
 
     python -m experiments.comparison [--sweep results/peers/tables/summary.csv]
         [--cec results/cec_comparison_summary.csv ...] [--out results]

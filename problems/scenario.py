@@ -24,7 +24,7 @@ from problems.robots import load
 from problems.statement import Scenario
 from problems.transcription import BezierShooting
 from trajopt.batch import BatchedFunction
-from trajopt.codegen import compile_function
+from trajopt.codegen import LARGE_FLAGS, compile_function
 from trajopt.dynamics import joint_torques
 from trajopt.trajectory import Trajectory
 
@@ -56,6 +56,7 @@ class ScenarioProblem(Problem):
         self.term_names, self.n_task_rows, self.n_con = tr.term_names, tr.n_task_rows, tr.n_con
         self.lower, self.upper = self.bezier.lower_bounds, self.bezier.upper_bounds
         self._batched: BatchedFunction | None = None
+        self._batched_jacobian: BatchedFunction | None = None
 
     # -- evaluation -----------------------------------------------------------------------------
 
@@ -75,6 +76,22 @@ class ScenarioProblem(Problem):
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         F, G, _ = self._evaluate_all(X)
         return F, G
+
+    has_jacobian = True
+
+    def jacobian(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact ∂F/∂x (m, n_var) and ∂G/∂x (m, n_con, n_var) at X (m, n_var), from the same
+        expressions as ``evaluate``, mapped over the batch (generated C, built once and cached
+        like the evaluator, unless the option ``compiled`` is False). A solver's budget charges
+        each row :attr:`jacobian_cost` = n_var + 1 evaluations, the price of the forward
+        differences it replaces (it takes about that long to compute)."""
+        X = self.check_batch(X)
+        if self._batched_jacobian is None:
+            fn = self.transcription.jacobian_function()
+            fn = compile_function(fn, LARGE_FLAGS) if self.options.compiled else fn
+            self._batched_jacobian = BatchedFunction(fn, self.options.threads)
+        dF, dG = self._batched_jacobian(X)
+        return dF, dG.reshape(len(X), self.n_var, self.n_con).transpose(0, 2, 1)
 
     def nlp(self) -> NLP:
         """The problem as an NLP with exact derivatives (same expressions as ``evaluate``)."""

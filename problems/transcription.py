@@ -72,6 +72,16 @@ class BezierShooting:
                                      [f, ca.vertcat(g, hull), terms], ["x"], ["F", "G", "terms"])
         self.n_con = int(g.numel() + hull.numel())
 
+    def jacobian_function(self) -> ca.Function:
+        """x → ∂F/∂x (1, n_var) and ∂G/∂x (n_con, n_var), dense, of :attr:`evaluator` (hull
+        rows included): exact, by CasADi's algorithmic differentiation of the same
+        expressions."""
+        x = ca.MX.sym("x", self.bezier.n_var)
+        f, g, _ = self.evaluator(x)
+        return ca.Function(f"jacobian_{self.scenario.name}", [x],
+                           [ca.densify(ca.jacobian(f, x)), ca.densify(ca.jacobian(g, x))],
+                           ["x"], ["dF", "dG"])
+
     def _clearance_kernel(self) -> ca.Function | None:
         """θ → capsule clearances (m) of the pairs of :func:`~trajopt.distance.capsule_pairs`.
 

@@ -103,6 +103,28 @@ def test_batched_equals_one_by_one_and_compiled_equals_vm(name, rng):
     np.testing.assert_allclose(G_vm, G, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("name, compiled", [("planar_reach", True), ("single_arm_reach", True),
+                                            ("dual_arm_capture", False)])
+def test_jacobian_matches_central_differences(name, compiled, rng):
+    """The exact, batched Jacobian against central differences of ``evaluate`` (step 1e-6: the
+    error is O(h²) ≈ 1e-12 times the third derivative, plus round-off ≈ 1e-16/h ≈ 1e-10)."""
+    p = problem(name, compiled=compiled)
+    X = random_points(p, 3, rng)
+    dF, dG = p.jacobian(X)
+    assert p.has_jacobian and dF.shape == (3, p.n_var) and dG.shape == (3, p.n_con, p.n_var)
+    h = 1e-6
+    for i, x in enumerate(X):
+        steps = np.eye(p.n_var) * h
+        Fp, Gp = p.evaluate(x + steps)
+        Fm, Gm = p.evaluate(x - steps)
+        fd_F, fd_G = (Fp - Fm) / (2 * h), ((Gp - Gm) / (2 * h)).T
+        np.testing.assert_allclose(dF[i], fd_F, rtol=1e-5, atol=1e-6 * np.abs(fd_F).max())
+        np.testing.assert_allclose(dG[i], fd_G, rtol=1e-5, atol=1e-6 * np.abs(fd_G).max())
+    one_by_one = [p.jacobian(x) for x in X]  # batched rows are the single-point Jacobians
+    np.testing.assert_allclose(np.concatenate([j[1] for j in one_by_one]), dG, rtol=1e-12,
+                               atol=1e-12)
+
+
 def test_vm_fallback_without_a_compiler(monkeypatch, rng):
     reference = problem("planar_reach")
     monkeypatch.setattr(codegen, "find_compiler", lambda: None)

@@ -54,11 +54,14 @@ class Evaluations:
             finite differences.
         max_time: budget in seconds from ``start`` (None: unlimited).
         start: ``time.perf_counter()`` at the start of the run.
+        exact: use the problem's exact Jacobian when it has one (False: forward differences
+            always).
     """
 
     def __init__(self, problem: Problem, scale: np.ndarray | None, max_evaluations: int | None,
-                 max_time: float | None, start: float) -> None:
+                 max_time: float | None, start: float, exact: bool = True) -> None:
         self.problem, self.scale = problem, scale
+        self.exact = exact and problem.has_jacobian
         self.max_evaluations, self.max_time, self.start = max_evaluations, max_time, start
         self.nfev, self.njev = 0, 0
         self.archive = Archive()
@@ -101,10 +104,10 @@ class Evaluations:
     def jacobian(self, X: np.ndarray, F: np.ndarray, G: np.ndarray) -> tuple[np.ndarray,
                                                                              np.ndarray]:
         """∂F/∂x (m, n) and ∂G/∂x (m, k, n) of the scaled G at X, whose F and G are given:
-        the problem's exact Jacobian when it has one, else forward differences (step
+        the problem's exact Jacobian when it has one (and ``exact``), else forward differences (step
         1.5e-8·max(1, |x_j|), backwards at the upper bound; n evaluations per point)."""
         m, n = X.shape
-        if self.problem.has_jacobian:
+        if self.exact:
             self._charge(m * self.problem.jacobian_cost)
             dF, dG = self.problem.jacobian(X)
             self.njev += m

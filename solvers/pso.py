@@ -56,6 +56,7 @@ DEFAULTS = {
     "local_iterations": 100,
     "restarts": True,
     "initial_guess": True,
+    "exact_jacobian": True,
     "constraint_scale": None,
     "initial_swarm": None,
     "callback": None,
@@ -157,8 +158,8 @@ class ConstrainedPSO:
         repair [True]: each infeasible particle, with probability repair_probability [0.05]
         per iteration, takes up to repair_steps [3] Gauss–Newton steps Δx = −J⁺ΔC on its
         violated constraints. local_search [True]: SLSQP, at most local_iterations [100]
-        iterations. Both use the problem's exact Jacobian if it has one, else forward
-        differences; every evaluation is charged.
+        iterations. Both use the problem's exact Jacobian if it has one and exact_jacobian
+        [True], else forward differences; every evaluation is charged.
         initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
         swarm. initial_swarm [None] (rows of starting points, the rest drawn uniformly).
         target [None] (stop once a feasible f ≤ target); stall_window [None] (stop after this
@@ -203,7 +204,7 @@ class ConstrainedPSO:
         opt.integer("repair_steps", o["repair_steps"], 1)
         opt.integer("local_iterations", o["local_iterations"], 1)
         for name in ("mutation", "adaptive_mutation", "repair", "local_search", "restarts",
-                     "initial_guess", "progress", "keep_swarm"):
+                     "initial_guess", "exact_jacobian", "progress", "keep_swarm"):
             if not isinstance(o[name], bool):
                 raise ValueError(f"option {name} must be True or False, got {o[name]!r}")
         if o["constraint_scale"] is not None:  # its length is checked against the problem
@@ -247,7 +248,8 @@ class _Run:
             self.x0 = guess if self.x0 is None else np.vstack([self.x0, guess])[: self.size]
         self.rng = np.random.default_rng(seed)
         self.start = time.perf_counter()
-        self.ev = Evaluations(problem, scale, o["max_evaluations"], o["max_time"], self.start)
+        self.ev = Evaluations(problem, scale, o["max_evaluations"], o["max_time"], self.start,
+                              o["exact_jacobian"])
         self.v_max = o["v_max"] * (self.upper - self.lower)
         self.nit, self.eps, self.w, self.rate, self.sigma = 0, 0.0, o["w_max"], 0.0, 1.0
         self.since_better, self.polished = 0, None

@@ -107,6 +107,9 @@ def test_derivatives_are_charged_to_the_budget():
     fd = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5).solve(circle(False),
                                                                               seed=1)
     assert fd.njev == 0 and 6_000 - 40 < fd.nfev <= 6_000
+    off = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5,
+                         exact_jacobian=False).solve(p, seed=1)
+    assert off.njev == 0 and 6_000 - 40 < off.nfev <= 6_000  # differences despite a Jacobian
 
 
 def test_finite_differences_match_the_exact_jacobian():

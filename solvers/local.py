@@ -11,8 +11,11 @@ from scipy.optimize import minimize
 from solvers.evaluation import Archive, BudgetExhausted, Evaluations
 
 MARGIN = 1e-10
-"""Repair and local search aim this far inside each violated or active constraint (scaled
-units), so that what they return is strictly feasible, not feasible up to round-off."""
+"""Repair aims this far inside each violated or active constraint (scaled units), so that what
+it returns is strictly feasible, not feasible up to round-off."""
+
+REPAIR_STEPS = 10
+"""Gauss–Newton trials that take the local search's last iterate onto the feasible set."""
 
 
 def repair_step(G: np.ndarray, J: np.ndarray) -> np.ndarray:
@@ -50,9 +53,10 @@ def repair(ev: Evaluations, X: np.ndarray, F: np.ndarray, V: np.ndarray, G: np.n
 
 def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray,
            max_iterations: int) -> Archive:
-    """SLSQP from x0 on min F s.t. G + margin ≤ 0 inside the box, with the Jacobians of
-    :meth:`Evaluations.jacobian`. Returns the best point it evaluated by Deb's rules (every
-    point also goes to the run's archive). A :class:`BudgetExhausted` propagates."""
+    """SLSQP from x0 on min F s.t. G ≤ 0 inside the box, with the Jacobians of
+    :meth:`Evaluations.jacobian`, then :func:`repair` of its last iterate if that is
+    infeasible. Returns the best point it evaluated by Deb's rules (every point also goes to the
+    run's archive). A :class:`BudgetExhausted` propagates."""
     cache: dict[bytes, tuple] = {}
     best = Archive()
 
@@ -76,18 +80,22 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
         f = values(x)[1][0]
         return f if np.isfinite(f) else 1e300
 
-    def con(x):
+    def con(x):  # with a margin, SLSQP's linearised rows are often incompatible on scenarios
         g = values(x)[2][0]
-        return np.nan_to_num(-(g + MARGIN), nan=-1e300, neginf=-1e300)
+        return np.nan_to_num(-g, nan=-1e300, neginf=-1e300)
 
     constraints = [] if ev.problem.n_con == 0 else [
         {"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
     try:
-        minimize(fun, np.clip(x0, lower, upper), jac=lambda x: derivatives(x)[0],
-                 bounds=list(zip(lower, upper, strict=True)), constraints=constraints,
-                 method="SLSQP", options={"maxiter": max_iterations, "ftol": 1e-12})
+        end = minimize(fun, np.clip(x0, lower, upper), jac=lambda x: derivatives(x)[0],
+                       bounds=list(zip(lower, upper, strict=True)), constraints=constraints,
+                       method="SLSQP", options={"maxiter": max_iterations, "ftol": 1e-12}).x
     except BudgetExhausted:
         raise
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
-        pass  # a failed local search keeps what it evaluated
+        return best  # a failed local search keeps what it evaluated
+    x, F, G, _ = values(end)
+    V = np.maximum(G, 0.0).sum(axis=1)
+    if V[0] > 0:  # SLSQP's iterates approach the feasible set from outside: step onto it
+        best.offer(*repair(ev, x[None, :], F, V, G, REPAIR_STEPS, lower, upper))
     return best

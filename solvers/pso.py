@@ -54,6 +54,7 @@ DEFAULTS = {
     "repair_steps": 3,
     "local_search": True,
     "local_iterations": 100,
+    "local_period": 0.2,
     "restarts": True,
     "initial_guess": True,
     "exact_jacobian": True,
@@ -158,8 +159,11 @@ class ConstrainedPSO:
         repair [True]: each infeasible particle, with probability repair_probability [0.05]
         per iteration, takes up to repair_steps [3] Gauss–Newton steps Δx = −J⁺ΔC on its
         violated constraints. local_search [True]: SLSQP, at most local_iterations [100]
-        iterations. Both use the problem's exact Jacobian if it has one and exact_jacobian
-        [True], else forward differences; every evaluation is charged.
+        iterations, then Gauss–Newton repair of its last iterate; it runs on stagnation and,
+        every local_period [0.2] share of the budget, from gbest if gbest was not its start
+        already (0: on stagnation only; a slowly improving swarm may never stagnate).
+        Both use the problem's exact Jacobian if it has one and exact_jacobian [True],
+        else forward differences; every evaluation is charged.
         initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
         swarm. initial_swarm [None] (rows of starting points, the rest drawn uniformly).
         target [None] (stop once a feasible f ≤ target); stall_window [None] (stop after this
@@ -203,6 +207,7 @@ class ConstrainedPSO:
         opt.number("repair_probability", o["repair_probability"], strict=False, maximum=1.0)
         opt.integer("repair_steps", o["repair_steps"], 1)
         opt.integer("local_iterations", o["local_iterations"], 1)
+        opt.number("local_period", o["local_period"], strict=False, maximum=1.0)
         for name in ("mutation", "adaptive_mutation", "repair", "local_search", "restarts",
                      "initial_guess", "exact_jacobian", "progress", "keep_swarm"):
             if not isinstance(o[name], bool):
@@ -253,6 +258,7 @@ class _Run:
         self.v_max = o["v_max"] * (self.upper - self.lower)
         self.nit, self.eps, self.w, self.rate, self.sigma = 0, 0.0, o["w_max"], 0.0, 1.0
         self.since_better, self.polished = 0, None
+        self.next_local = o["local_period"]
         keys = ("f", "violation", "w", "success_rate", "epsilon", "nfev", "njev")
         self.history: dict[str, list] = {k: [] for k in keys}
         if o["keep_swarm"]:
@@ -365,6 +371,9 @@ class _Run:
             self.mutate(adaptive=True)
         if self.since_better > 0 and self.since_better % o["stagnation_window"] == 0:
             self.stagnation()
+        elif o["local_search"] and o["local_period"] > 0 and self.progress() >= self.next_local:
+            self.next_local = self.progress() + o["local_period"]
+            self.exploit()
 
     def update_gbest(self) -> None:
         """gbest among the pbests; stagnation counts iterations without a gbest better by more
@@ -415,26 +424,32 @@ class _Run:
         self.g = best_index(self.p_f, self.p_v, self.eps)
         self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
 
-    def stagnation(self) -> None:
-        """Local search from gbest (once per point); if it beats gbest, it joins the swarm;
-        otherwise a restart; without either, the paper's rule: mutate the worst, re-seed a
-        share."""
+    def exploit(self) -> bool:
+        """Local search from gbest (once per starting point); if it beats gbest, it joins the
+        swarm in place of the worst particle. True if it did."""
         o = self.o
         g_x = self.p_x[self.g]
-        if o["local_search"] and (self.polished is None or not np.array_equal(self.polished,
-                                                                                g_x)):
-            found = polish(self.ev, g_x.copy(), self.lower, self.upper, o["local_iterations"])
-            self.polished = g_x.copy()
-            f = self.compared(np.array([found.f]), np.array([found.v]))[0]
-            v = found.v if o["constraint_handling"] == "feasibility" else 0.0
-            if found.x is not None and better(f, v, self.g_f, self.g_v, self.eps):
-                worst = worst_index(self.f, self.viol, self.eps)
-                self.replace(np.array([worst]), found.x[None, :])
-                self.g = best_index(self.p_f, self.p_v, self.eps)
-                self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
-                self.polished = self.p_x[self.g].copy()
-                self.since_better = 0
-                return
+        if self.polished is not None and np.array_equal(self.polished, g_x):
+            return False
+        found = polish(self.ev, g_x.copy(), self.lower, self.upper, o["local_iterations"])
+        self.polished = g_x.copy()
+        f = self.compared(np.array([found.f]), np.array([found.v]))[0]
+        v = found.v if o["constraint_handling"] == "feasibility" else 0.0
+        if found.x is None or not better(f, v, self.g_f, self.g_v, self.eps):
+            return False
+        worst = worst_index(self.f, self.viol, self.eps)
+        self.replace(np.array([worst]), found.x[None, :])
+        self.g = best_index(self.p_f, self.p_v, self.eps)
+        self.g_f, self.g_v = self.p_f[self.g], self.p_v[self.g]
+        self.since_better = 0  # the next local search may go on from what this one found
+        return True
+
+    def stagnation(self) -> None:
+        """Local search from gbest (:meth:`exploit`); if that brings nothing, a restart;
+        without either, the paper's rule: mutate the worst, re-seed a share."""
+        o = self.o
+        if o["local_search"] and self.exploit():
+            return
         if o["restarts"]:
             self.start_swarm(first=False)
             self.polished = None

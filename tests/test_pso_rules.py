@@ -217,3 +217,28 @@ def test_default_swarm_solves_hard_cec_problems(name):
         r = ConstrainedPSO(max_evaluations=500_000, target=bench.f_star + 1e-4).solve(
             bench.problem(), seed=seed)
         assert bench.solved(r.x), (seed, bench.error(r.x))
+
+
+def test_local_search_steps_its_last_iterate_onto_the_feasible_set():
+    """One SLSQP iteration from (0, 0.7) on the circle problem goes to the box edge x₀ = −2,
+    outside the disc; the Gauss–Newton repair that follows brings it back inside, so the local
+    search returns a strictly feasible point better than its start (f = 0)."""
+    from solvers.local import polish
+
+    p = circle(jacobian=True)
+    ev = Evaluations(p, None, None, None, 0.0)
+    found = polish(ev, np.array([0.0, 0.7]), p.lower, p.upper, 1)
+    _, G = p.evaluate(found.x)
+    assert np.all(G < 0) and found.v == 0
+    assert found.f < -0.5  # the disc's left half: f* = −√0.75 ≈ −0.866
+
+
+@pytest.mark.parametrize("period", [0.0, 0.2])
+def test_local_search_runs_every_period_without_stagnation(period):
+    """With stagnation out of reach, the local search runs only by local_period (its Jacobians
+    are the run's only ones with repair off) and then reaches the optimum (−√0.75, 0.5)."""
+    r = ConstrainedPSO(max_evaluations=4_000, repair=False, stagnation_window=10**6,
+                       local_period=period).solve(circle(jacobian=True), seed=0)
+    assert (r.njev > 0) == (period > 0)
+    if period:
+        assert r.violation == 0 and r.f - (-np.sqrt(0.75)) < 1e-9

@@ -84,7 +84,7 @@ class ScenarioProblem(Problem):
         expressions as ``evaluate``, mapped over the batch (generated C, built once and cached
         like the evaluator, unless the option ``compiled`` is False). A solver's budget charges
         each row :attr:`jacobian_cost` = n_var + 1 evaluations, the price of the forward
-        differences it replaces (it takes about that long to compute)."""
+        differences it replaces (its wall time is 1.5 times that on ``single_arm_reach``)."""
         X = self.check_batch(X)
         if self._batched_jacobian is None:
             fn = self.transcription.jacobian_function()

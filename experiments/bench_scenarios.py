@@ -1,0 +1,117 @@
+"""The constrained swarm on the trajectory scenarios at an equal evaluation budget, and what each
+of its parts buys there (ablation).
+
+Every run: default options except the variant's, at most ``--evaluations`` evaluations
+(a Jacobian row charged n_var + 1, exact or by differences). Success is SPEC §4's
+(:meth:`~problems.scenario.ScenarioProblem.succeeded`). Writes
+``results/<stem>_runs.csv`` (one row per run) and ``results/<stem>_summary.{csv,md}`` (per
+scenario and variant: successes, median Φ_int in deg², median objective, median wall time) and
+prints the summary. The issue 9 target: the default swarm, 10 seeds, 50,000 evaluations, ≥ 9 of
+10 successes on each of the four scenarios and median Φ_int ≤ 1 deg² on ``dual_arm_reach``.
+
+    python -m experiments.bench_scenarios [--seeds 10] [--evaluations 50000] [--jobs 1]
+        [--variants default,finite_differences,paper] [--scenarios dual_arm_reach,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import pandas as pd
+
+import problems
+from experiments.report import write_table
+from solvers import ConstrainedPSO
+
+SCENARIOS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach")
+
+VARIANTS = {
+    "default": {},
+    "finite_differences": {"exact_jacobian": False},
+    "paper": {"preset": "paper"},
+    "no_repair": {"repair": False},
+    "no_local_search": {"local_search": False},
+    "no_restarts": {"restarts": False},
+    "no_epsilon": {"epsilon_control": 0.0},
+    "no_initial_guess": {"initial_guess": False},
+}
+"""Options of each row: the default swarm, with differences for its derivatives, the paper's
+(SPEC §5), the default without one part."""
+
+
+@functools.cache
+def scenario(name: str) -> problems.ScenarioProblem:
+    return problems.get(name)
+
+
+def run(variant: str, name: str, seed: int, evaluations: int) -> dict:
+    """One run and the SPEC §4 metrics of its returned point."""
+    p = scenario(name)
+    r = ConstrainedPSO(max_evaluations=evaluations, **VARIANTS[variant]).solve(p, seed=seed)
+    m = p.metrics(r.x, torques=False)
+    return {"variant": variant, "scenario": name, "seed": seed, "success": m["success"],
+            "objective": m["objective"], "phi_int_deg2": m["phi_int"] / math.radians(1) ** 2,
+            "e_p_mm": m["e_p"] * 1e3, "e_o_deg": math.degrees(m.get("e_o", math.nan)),
+            "violation": m["violation"], "nfev": r.nfev, "njev": r.njev,
+            "evaluations": r.nfev + r.njev * p.jacobian_cost, "wall_time": r.wall_time}
+
+
+def summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per scenario and variant: runs, successes, medians of Φ_int, objective, wall time."""
+    rows = []
+    for (name, variant), g in runs.groupby(["scenario", "variant"], sort=False):
+        rows.append({"scenario": name, "variant": variant, "runs": len(g),
+                     "successes": int(g["success"].sum()),
+                     "median_phi_int_deg2": g["phi_int_deg2"].median(),
+                     "median_objective": g["objective"].median(),
+                     "median_violation": g["violation"].median(),
+                     "median_wall_time_s": g["wall_time"].median()})
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> pd.DataFrame:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--evaluations", type=int, default=50_000)
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--variants", default="default")
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS))
+    parser.add_argument("--out", type=Path, default=Path("results"))
+    parser.add_argument("--stem", default="scenario_swarm")
+    args = parser.parse_args(argv)
+    variants, names = args.variants.split(","), args.scenarios.split(",")
+    if min(args.seeds, args.evaluations, args.jobs) < 1:
+        parser.error("--seeds, --evaluations and --jobs must be >= 1")
+    for v in variants:
+        if v not in VARIANTS:
+            parser.error(f"unknown variant {v!r}; valid: {list(VARIANTS)}")
+    for n in names:
+        if n not in problems.names():
+            parser.error(f"unknown scenario {n!r}; valid: {problems.names()}")
+    jobs = [(v, n, s, args.evaluations) for n in names for v in variants
+            for s in range(args.seeds)]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        rows = []
+        for row in pool.map(run, *zip(*jobs, strict=True)):
+            print(", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                            for k, v in row.items()), flush=True)
+            rows.append(row)
+    runs = pd.DataFrame(rows)
+    args.out.mkdir(parents=True, exist_ok=True)
+    runs.to_csv(args.out / f"{args.stem}_runs.csv", index=False)
+    table = summary(runs)
+    write_table(table, args.out, f"{args.stem}_summary",
+                f"The constrained swarm on the scenarios, {args.seeds} seeds, at most "
+                f"{args.evaluations:,} evaluations per run (a Jacobian row charged n_var + 1); "
+                "success: SPEC §4 (e_p ≤ 5 mm, e_o ≤ 0.5° on every arm, every constraint met).",
+                floatfmt=".4g")
+    print(table.to_string(index=False))
+    return table
+
+
+if __name__ == "__main__":
+    main()

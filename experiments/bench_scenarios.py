@@ -92,8 +92,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     for n in names:
         if n not in problems.names():
             parser.error(f"unknown scenario {n!r}; valid: {problems.names()}")
-    jobs = [(v, n, s, args.evaluations) for n in names for v in variants
-            for s in range(args.seeds)]
+    jobs = [(v, n, s, args.evaluations) for s in range(args.seeds) for n in names
+            for v in variants]  # seed by seed, so that a run cut short has every row
     with ProcessPoolExecutor(args.jobs) as pool:
         rows = []
         for row in pool.map(run, *zip(*jobs, strict=True)):

@@ -10,7 +10,7 @@ import problems
 from problems.benchmarks import CEC2006
 from solvers import ConstrainedPSO
 from solvers.evaluation import Evaluations
-from solvers.local import MARGIN, repair, repair_step
+from solvers.local import MARGIN, polish, repair, repair_step
 from solvers.pso import DEFAULT_ITERATIONS, PRESETS
 
 
@@ -223,8 +223,6 @@ def test_local_search_steps_its_last_iterate_onto_the_feasible_set():
     """One SLSQP iteration from (0, 0.7) on the circle problem goes to the box edge x₀ = −2,
     outside the disc; the Gauss–Newton repair that follows brings it back inside, so the local
     search returns a strictly feasible point better than its start (f = 0)."""
-    from solvers.local import polish
-
     p = circle(jacobian=True)
     ev = Evaluations(p, None, None, None, 0.0)
     found = polish(ev, np.array([0.0, 0.7]), p.lower, p.upper, 1)
@@ -242,3 +240,18 @@ def test_local_search_runs_every_period_without_stagnation(period):
     assert (r.njev > 0) == (period > 0)
     if period:
         assert r.violation == 0 and r.f - (-np.sqrt(0.75)) < 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture",
+                                  "single_arm_reach"])
+def test_default_swarm_solves_the_scenarios(name):
+    """Issue 9's target at one seed (the ten of experiments/bench_scenarios take an hour):
+    SPEC §4 success within 50,000 evaluations, and Φ_int ≤ 1 deg² on dual_arm_reach (IPOPT
+    from the default guess: 0.12 deg²)."""
+    p = problems.get(name)
+    r = ConstrainedPSO(max_evaluations=50_000).solve(p, seed=0)
+    m = p.metrics(r.x, torques=False)
+    assert m["success"], m
+    if name == "dual_arm_reach":
+        assert m["phi_int"] <= np.radians(1.0) ** 2

@@ -24,7 +24,7 @@ from problems.robots import load
 from problems.statement import Scenario
 from problems.transcription import BezierShooting
 from trajopt.batch import BatchedFunction
-from trajopt.codegen import LARGE_FLAGS, compile_function
+from trajopt.codegen import DERIVATIVE_FLAGS, compile_function
 from trajopt.dynamics import joint_torques
 from trajopt.trajectory import Trajectory
 
@@ -88,7 +88,7 @@ class ScenarioProblem(Problem):
         X = self.check_batch(X)
         if self._batched_jacobian is None:
             fn = self.transcription.jacobian_function()
-            fn = compile_function(fn, LARGE_FLAGS) if self.options.compiled else fn
+            fn = compile_function(fn, DERIVATIVE_FLAGS) if self.options.compiled else fn
             self._batched_jacobian = BatchedFunction(fn, self.options.threads)
         dF, dG = self._batched_jacobian(X)
         return dF, dG.reshape(len(X), self.n_var, self.n_con).transpose(0, 2, 1)

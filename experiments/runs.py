@@ -64,14 +64,17 @@ def solver_of(spec: RunSpec, problem) -> object:
     return _solvers[key]
 
 
-def prepare(scenario: str, options: dict, ipopt: list[dict],
+def prepare(scenario: str, options: dict, ipopt: list[dict], jacobian: bool = False,
             threads: int | None = None) -> None:
-    """Build (or load from the cache) the scenario's kernels and the IPOPT derivatives that
-    the runs will need, so that parallel runs do not compile the same code twice. An error is
-    left to the runs, which fail with it and record it."""
+    """Build (or load from the cache) the scenario's kernels, the IPOPT derivatives and (with
+    ``jacobian``) the batched exact Jacobian that the runs will need, so that parallel runs do
+    not compile the same code twice. An error is left to the runs, which fail with it and record
+    it."""
     try:
         problem = problem_of(scenario, options, threads)
         problem.evaluate(problem.lower[None, :])
+        if jacobian and problem.has_jacobian:
+            problem.jacobian(problem.lower[None, :])
         for settings in ipopt:
             solvers.Ipopt(**settings)._solver(problem)
     except Exception:  # noqa: BLE001 (each run of the scenario records the error)

@@ -33,6 +33,7 @@ from urllib.parse import urlsplit
 
 from tqdm.auto import tqdm
 
+import solvers
 from experiments import runs
 from experiments.config import ConfigError, Experiment, RunSpec
 
@@ -222,14 +223,16 @@ def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
     return outcome
 
 
-def _preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dict]],
+def _preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dict], bool],
                                                          list[RunSpec]]]:
-    """Per scenario (with options) of the pending runs: what to build (the scenario, its options
-    and the IPOPT settings that need building), and the runs that need it."""
-    needs: dict[str, tuple[tuple[str, dict, list[dict]], list[RunSpec]]] = {}
+    """Per scenario (with options) of the pending runs: what to build (the scenario, its options,
+    the IPOPT settings that need building, whether a swarm uses the exact Jacobian), and the runs
+    that need it."""
+    needs: dict[str, tuple[list, list[RunSpec]]] = {}
     for spec in pending:
         key = json.dumps([spec.scenario, spec.scenario_options], sort_keys=True)
-        build, specs = needs.setdefault(key, ((spec.scenario, spec.scenario_options, []), []))
+        build, specs = needs.setdefault(key, ([spec.scenario, spec.scenario_options, [], False],
+                                              []))
         specs.append(spec)
         settings = spec.solver_options if spec.solver_type == "Ipopt" else \
             spec.solver_options.get("ipopt", {}) if spec.solver_type == "Hybrid" else None
@@ -237,7 +240,19 @@ def _preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[di
             ipopt = {"hessian": settings.get("hessian", "exact")}
             if ipopt not in build[2]:
                 build[2].append(ipopt)
-    return list(needs.values())
+        build[3] = build[3] or _swarm_uses_jacobian(spec)
+    return [(tuple(build), specs) for build, specs in needs.values()]
+
+
+def _swarm_uses_jacobian(spec: RunSpec) -> bool:
+    """Whether the run's swarm (a ConstrainedPSO, or a Hybrid's) repairs or polishes with the
+    problem's exact Jacobian."""
+    if spec.solver_type not in ("ConstrainedPSO", "Hybrid"):
+        return False
+    options = spec.solver_options if spec.solver_type == "ConstrainedPSO" else \
+        spec.solver_options.get("pso", {})
+    o = solvers.ConstrainedPSO(**options).options
+    return bool(o["exact_jacobian"] and (o["repair"] or o["local_search"]))
 
 
 def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,

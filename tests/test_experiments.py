@@ -139,6 +139,27 @@ def test_a_run_directory_belongs_to_one_config(tmp_path):
 # -- the runner -------------------------------------------------------------------------------
 
 
+def test_build_step_compiles_the_jacobian_only_for_swarms_that_use_it(tmp_path):
+    """The default swarm repairs and polishes with the exact Jacobian: its kernel is built once
+    before the runs; the paper's swarm (no derivatives) and IPOPT alone need none."""
+    tiny = config.load(write(tmp_path, TINY))
+    builds = {build[0]: build for build, _ in sweep._preparations(tiny.runs)}
+    assert builds["planar_reach"][3] and builds["single_arm_reach"][3]
+    assert builds["planar_reach"][2] == []  # the tiny config's IPOPT runs on the VM
+    paper = config.load(write(tmp_path, """
+name = "p"
+seeds = 1
+[scenarios.planar_reach]
+[solvers.PSO-paper]
+type = "ConstrainedPSO"
+preset = "paper"
+[solvers.IPOPT]
+type = "Ipopt"
+""", "p.toml"))
+    (build, specs), = sweep._preparations(paper.runs)
+    assert build[3] is False and len(specs) == 2
+
+
 def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     good = RunSpec("planar_reach", {}, "PSO", "ConstrainedPSO", {"max_iterations": 5}, 0)
     bad = RunSpec("no_such_scenario", {}, "PSO", "ConstrainedPSO", {"max_iterations": 5},

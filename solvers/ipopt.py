@@ -25,7 +25,7 @@ from trajopt.codegen import DERIVATIVE_FLAGS, compile_functions
 DEFAULTS = {
     "hessian": "exact",
     "max_iterations": 500,
-    "tol": 1e-5,
+    "tol": 1e-4,
     "constr_viol_tol": 1e-8,
     "max_time": None,
     "multistart": 1,
@@ -45,7 +45,7 @@ class Ipopt:
     ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
 
     Options (defaults in brackets): hessian [``"exact"`` or ``"limited-memory"``];
-    max_iterations [500] per start; tol [1e-5] (IPOPT's scaled NLP error: dual infeasibility
+    max_iterations [500] per start; tol [1e-4] (IPOPT's scaled NLP error: dual infeasibility
     in units of the NLP's cost, (1°)² or s, per unit of x); constr_viol_tol [1e-8] (the
     constraint rows, unscaled); max_time [None] (s, per
     start); multistart [1] (M starts: the given x0 or the default guess first, then random
@@ -92,8 +92,10 @@ class Ipopt:
             # the adaptive barrier, capped at 1e-3: the monotone one spent ~90 iterations of
             # dual_arm_reach at μ = 0.1, where ~800 barrier terms outweigh a cost of ~1 (1°)²;
             # uncapped, the adaptive μ rose to 3 on dual_arm_reactionless (166 iterations, 55
-            # capped). tol 1e-5: dual_arm_reach meets it at iteration 71 (Φ_int 4.0e-6 (1°)²),
-            # then creeps along a flat valley (1.8e-6 at iteration 108, short of 1e-8)
+            # capped). tol 1e-4: dual_arm_reach ends in a flat valley of Φ_int ≈ 0, where the
+            # iteration count at a tighter tol follows round-off (at 1e-5: 71 iterations, and 103
+            # after a rewrite of the kernels that changed only rounding; at 1e-4: 71, Φ_int
+            # 3.4e-6 (1°)² against 1.7e-6)
             ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
                      "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
                      "hessian_approximation": o["hessian"], "bound_relax_factor": 0.0,

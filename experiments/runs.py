@@ -94,7 +94,7 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
         result = solver_of(spec, problem).solve(problem, seed=spec.seed)
         record["result"] = {k: getattr(result, k) for k in (
             "f", "violation", "feasible", "success", "status", "message", "nit", "nfev",
-            "wall_time")}
+            "njev", "wall_time")}
         analysis = problem.analyse(result.x)
         record["metrics"] = analysis.metrics
         record["replay"] = replay(problem, analysis.trajectory)

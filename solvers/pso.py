@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from problems.problem import Problem
 from solvers import options as opt
@@ -232,9 +233,14 @@ class ConstrainedPSO:
         return cls(**{**options, "preset": "paper"})
 
     def solve(self, problem: Problem, seed: int | None = None) -> Result:
-        """Minimise ``problem`` from a swarm drawn with ``np.random.default_rng(seed)``."""
-        run = _Run(self, problem, opt.seed(seed))
-        return run.result(run.loop())
+        """Minimise ``problem`` from a swarm drawn with ``np.random.default_rng(seed)``.
+
+        The repair's least squares and SLSQP run on one BLAS thread: a multi-threaded BLAS
+        rounds differently with its thread count, and the swarm amplifies that into another
+        run (same seed, other result on a machine or a Dask worker with other thread counts)."""
+        with threadpool_limits(limits=1, user_api="blas"):
+            run = _Run(self, problem, opt.seed(seed))
+            return run.result(run.loop())
 
 
 class _Run:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 import problems
 from problems.benchmarks import CEC2006
@@ -255,3 +256,15 @@ def test_default_swarm_solves_the_scenarios(name):
     assert m["success"], m
     if name == "dual_arm_reach":
         assert m["phi_int"] <= np.radians(1.0) ** 2
+
+
+def test_same_seed_same_run_whatever_the_blas_threads():
+    """The repair's least squares and SLSQP round differently with the BLAS thread count; the
+    swarm pins it, so a run does not depend on the machine's or a Dask worker's setting."""
+    p = problems.get("planar_reach")
+    runs = []
+    for threads in (1, 2):
+        with threadpool_limits(limits=threads, user_api="blas"):
+            runs.append(ConstrainedPSO(max_iterations=10).solve(p, seed=0))
+    np.testing.assert_array_equal(runs[0].x, runs[1].x)
+    assert runs[0].njev == runs[1].njev > 0

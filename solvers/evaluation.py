@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from problems.problem import Problem
-from solvers.feasibility import best_index, better
+from solvers.feasibility import best_index, better, violation
 
 
 class BudgetExhausted(Exception):  # noqa: N818 (a stopping signal, not an error)
@@ -94,7 +94,7 @@ class Evaluations:
         self.nfev += len(X)
         if self.scale is not None:
             G = G / self.scale
-        V = np.maximum(G, 0.0).sum(axis=1) if G.shape[1] else np.zeros(len(X))
+        V = violation(G)
         bad = ~np.isfinite(F) | ~np.isfinite(V)
         F, V = np.where(bad, np.inf, F), np.where(bad, np.inf, V)
         G = np.where(bad[:, None] | ~np.isfinite(G), np.inf, G)

@@ -9,6 +9,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from solvers.evaluation import Archive, BudgetExhausted, Evaluations
+from solvers.feasibility import violation
 
 MARGIN = 1e-10
 """Repair aims this far inside each violated or active constraint (scaled units), so that what
@@ -95,7 +96,7 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
         return best  # a failed local search keeps what it evaluated
     x, F, G, _ = values(end)
-    V = np.maximum(G, 0.0).sum(axis=1)
+    V = violation(G)
     if V[0] > 0:  # SLSQP's iterates approach the feasible set from outside: step onto it
         best.offer(*repair(ev, x[None, :], F, V, G, REPAIR_STEPS, lower, upper))
     return best

@@ -24,23 +24,17 @@ from pathlib import Path
 import pandas as pd
 
 import problems
+from experiments import bench_constrained
 from experiments.report import write_table
 from solvers import ConstrainedPSO
 
 SCENARIOS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach")
 
-VARIANTS = {
-    "default": {},
-    "finite_differences": {"exact_jacobian": False},
-    "paper": {"preset": "paper"},
-    "no_repair": {"repair": False},
-    "no_local_search": {"local_search": False},
-    "no_restarts": {"restarts": False},
-    "no_epsilon": {"epsilon_control": 0.0},
-    "no_initial_guess": {"initial_guess": False},
-}
-"""Options of each row: the default swarm, with differences for its derivatives, the paper's
-(SPEC §5), the default without one part."""
+VARIANTS = {**bench_constrained.VARIANTS, "finite_differences": {"exact_jacobian": False},
+            "no_initial_guess": {"initial_guess": False}}
+"""Options of each row: those of the CEC 2006 ablation (the default swarm, the paper's, the
+default without one part), the default with differences for its derivatives, and without the
+default guess in its initial swarm."""
 
 
 @functools.cache

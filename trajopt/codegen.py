@@ -10,11 +10,14 @@ time); a library is loaded only when it matches its record, and is rebuilt other
 cut short, overwritten or foreign is never loaded. A cache that cannot be written, or a build that
 fails, leaves the Function on the virtual machine with a warning.
 
-Flags: ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``; no ``-march=native``,
-whose fused multiply-adds round differently from one processor to the next (the evaluator of
-``dual_arm_reach`` then differs in the last bits, for 1 % more evaluations per second). The
-kernels never form NaN or inf (every division is guarded, and problems reject non-finite input),
-and the tests check the compiled code against the VM.
+Flags: ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``;
+``-fno-semantic-interposition -fno-plt``: CasADi's helpers (``casadi_sq``, ``casadi_fmax``, ...)
+are global functions of the library, which ``-fPIC`` code otherwise calls through the PLT and
+never inlines (56 → 41 µs per point of ``dual_arm_reach.evaluate`` on one thread, the same bits);
+no ``-march=native``, whose fused multiply-adds round differently from one processor to the next
+(the evaluator of ``dual_arm_reach`` then differs in the last bits, for 1 % more evaluations per
+second). The kernels never form NaN or inf (every division is guarded, and problems reject
+non-finite input), and the tests check the compiled code against the VM.
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ from pathlib import Path
 import casadi as ca
 import platformdirs
 
-FAST_FLAGS = ("-O2", "-ffinite-math-only", "-fno-signed-zeros")
+FAST_FLAGS = ("-O2", "-ffinite-math-only", "-fno-signed-zeros", "-fno-semantic-interposition",
+              "-fno-plt")
 PORTABLE_FLAGS = ("-O2",)
 DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, built in 2/3 the time
 

@@ -8,15 +8,16 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from solvers.evaluation import Archive, BudgetExhausted, Evaluations
+from solvers.evaluation import Archive, Evaluations
 from solvers.feasibility import violation
 
 MARGIN = 1e-10
 """Repair aims this far inside each violated or active constraint (scaled units), so that what
 it returns is strictly feasible, not feasible up to round-off."""
 
-REPAIR_STEPS = 10
-"""Gauss–Newton trials that take the local search's last iterate onto the feasible set."""
+REPAIR_STEPS = 30
+"""Gauss–Newton trials that take the local search's start and last iterate onto the feasible
+set."""
 
 
 def repair_step(G: np.ndarray, J: np.ndarray) -> np.ndarray:
@@ -54,10 +55,14 @@ def repair(ev: Evaluations, X: np.ndarray, F: np.ndarray, V: np.ndarray, G: np.n
 
 def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray,
            max_iterations: int) -> Archive:
-    """SLSQP from x0 on min F s.t. G ≤ 0 inside the box, with the Jacobians of
-    :meth:`Evaluations.jacobian`, then :func:`repair` of its last iterate if that is
-    infeasible. Returns the best point it evaluated by Deb's rules (every point also goes to the
-    run's archive). A :class:`BudgetExhausted` propagates."""
+    """SLSQP on min F s.t. G ≤ 0 inside the box, with the Jacobians of
+    :meth:`Evaluations.jacobian`, from x0 (first :func:`repair`-ed if it is infeasible), then
+    :func:`repair` of its last iterate if that is infeasible. If no point evaluated so far is
+    feasible, SLSQP once more from the best of them on the constraints alone (zero objective),
+    then the same repair: on ``dual_arm_reactionless`` the non-smooth t_f of the time rule keeps
+    the first search outside the feasible set. Returns the best point it evaluated by Deb's
+    rules (every point also goes to the run's archive). A
+    :class:`~solvers.evaluation.BudgetExhausted` propagates."""
     cache: dict[bytes, tuple] = {}
     best = Archive()
 
@@ -87,16 +92,28 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
 
     constraints = [] if ev.problem.n_con == 0 else [
         {"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
-    try:
-        end = minimize(fun, np.clip(x0, lower, upper), jac=lambda x: derivatives(x)[0],
-                       bounds=list(zip(lower, upper, strict=True)), constraints=constraints,
-                       method="SLSQP", options={"maxiter": max_iterations, "ftol": 1e-12}).x
-    except BudgetExhausted:
-        raise
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
-        return best  # a failed local search keeps what it evaluated
-    x, F, G, _ = values(end)
+
+    def sqp(start: np.ndarray, objective, gradient) -> None:
+        """SLSQP from ``start``, then its last iterate repaired if infeasible (a failed SLSQP
+        keeps what it evaluated)."""
+        try:
+            end = minimize(objective, start, jac=gradient,
+                           bounds=list(zip(lower, upper, strict=True)),
+                           constraints=constraints, method="SLSQP",
+                           options={"maxiter": max_iterations, "ftol": 1e-12}).x
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+            return
+        x, F, G, _ = values(end)
+        V = violation(G)
+        if V[0] > 0:  # SLSQP's iterates approach the feasible set from outside: step onto it
+            best.offer(*repair(ev, x[None, :], F, V, G, REPAIR_STEPS, lower, upper))
+
+    start = np.clip(x0, lower, upper)
+    _, F, G, _ = values(start)
     V = violation(G)
-    if V[0] > 0:  # SLSQP's iterates approach the feasible set from outside: step onto it
-        best.offer(*repair(ev, x[None, :], F, V, G, REPAIR_STEPS, lower, upper))
+    if V[0] > 0:  # an infeasible start: onto the feasible set first
+        best.offer(*repair(ev, start[None, :], F, V, G, REPAIR_STEPS, lower, upper))
+    sqp(best.x, fun, lambda x: derivatives(x)[0])
+    if best.v > 0:
+        sqp(best.x, lambda x: 0.0, np.zeros_like)
     return best

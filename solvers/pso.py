@@ -58,7 +58,7 @@ DEFAULTS = {
     "local_period": 0.2,
     "restarts": True,
     "initial_guess": True,
-    "exact_jacobian": True,
+    "exact_jacobian": False,
     "constraint_scale": None,
     "initial_swarm": None,
     "callback": None,
@@ -163,8 +163,10 @@ class ConstrainedPSO:
         iterations, then Gauss–Newton repair of its last iterate; it runs on stagnation and,
         every local_period [0.2] share of the budget, from gbest if gbest was not its start
         already (0: on stagnation only; a slowly improving swarm may never stagnate).
-        Both use the problem's exact Jacobian if it has one and exact_jacobian [True],
-        else forward differences; every evaluation is charged.
+        Both use forward differences, or the problem's exact Jacobian if it has one and
+        exact_jacobian [False]; every evaluation is charged. (On the scenarios differences
+        are as good at the same charge, 3 times faster in wall time, and need no Jacobian
+        kernel compiled: ``experiments.bench_scenarios``.)
         initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
         swarm. initial_swarm [None] (rows of starting points, the rest drawn uniformly).
         target [None] (stop once a feasible f ≤ target); stall_window [None] (stop after this

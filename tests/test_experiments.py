@@ -140,12 +140,18 @@ def test_a_run_directory_belongs_to_one_config(tmp_path):
 
 
 def test_build_step_compiles_the_jacobian_only_for_swarms_that_use_it(tmp_path):
-    """The default swarm repairs and polishes with the exact Jacobian: its kernel is built once
-    before the runs; the paper's swarm (no derivatives) and IPOPT alone need none."""
+    """A swarm that repairs and polishes with the exact Jacobian has its kernel built once
+    before the runs; the default swarm (differences), the paper's (no derivatives) and IPOPT
+    alone need none."""
     tiny = config.load(write(tmp_path, TINY))
     builds = {build[0]: build for build, _ in sweep._preparations(tiny.runs)}
-    assert builds["planar_reach"][3] and builds["single_arm_reach"][3]
+    assert not builds["planar_reach"][3] and not builds["single_arm_reach"][3]
     assert builds["planar_reach"][2] == []  # the tiny config's IPOPT runs on the VM
+    exact = config.load(write(tmp_path, TINY.replace("max_iterations = 15\n",
+                                                     "max_iterations = 15\nexact_jacobian = true\n",
+                                                     1), "exact.toml"))
+    builds = {build[0]: build for build, _ in sweep._preparations(exact.runs)}
+    assert builds["planar_reach"][3] and builds["single_arm_reach"][3]
     paper = config.load(write(tmp_path, """
 name = "p"
 seeds = 1

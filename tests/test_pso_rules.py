@@ -103,14 +103,14 @@ def test_a_time_budget_alone_is_not_cut_by_iterations():
 def test_derivatives_are_charged_to_the_budget():
     """Exact Jacobian rows cost n + 1 evaluations each; the budget covers both kinds."""
     p = circle(jacobian=True)
-    r = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5).solve(p, seed=1)
+    r = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5,
+                       exact_jacobian=True).solve(p, seed=1)
     assert r.njev > 0 and 6_000 - 40 < r.nfev + 3 * r.njev <= 6_000
-    fd = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5).solve(circle(False),
-                                                                              seed=1)
-    assert fd.njev == 0 and 6_000 - 40 < fd.nfev <= 6_000
-    off = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5,
-                         exact_jacobian=False).solve(p, seed=1)
-    assert off.njev == 0 and 6_000 - 40 < off.nfev <= 6_000  # differences despite a Jacobian
+    fd = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5,
+                        exact_jacobian=True).solve(circle(False), seed=1)
+    assert fd.njev == 0 and 6_000 - 40 < fd.nfev <= 6_000  # no Jacobian: differences
+    off = ConstrainedPSO(max_evaluations=6_000, repair_probability=0.5).solve(p, seed=1)
+    assert off.njev == 0 and 6_000 - 40 < off.nfev <= 6_000  # the default: differences
 
 
 def test_finite_differences_match_the_exact_jacobian():
@@ -242,21 +242,25 @@ def test_local_search_runs_every_period_without_stagnation(period):
     """With stagnation out of reach, the local search runs only by local_period (its Jacobians
     are the run's only ones with repair off) and then reaches the optimum (−√0.75, 0.5)."""
     r = ConstrainedPSO(max_evaluations=4_000, repair=False, stagnation_window=10**6,
-                       local_period=period).solve(circle(jacobian=True), seed=0)
+                       local_period=period, exact_jacobian=True).solve(circle(jacobian=True),
+                                                                       seed=0)
     assert (r.njev > 0) == (period > 0)
     if period:
         assert r.violation == 0 and r.f - (-np.sqrt(0.75)) < 1e-9
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture",
-                                  "single_arm_reach"])
-def test_default_swarm_solves_the_scenarios(name):
-    """Issue 9's target at one seed (the ten of experiments/bench_scenarios take an hour):
-    SPEC §4 success within 50,000 evaluations, and Φ_int ≤ 1 deg² on dual_arm_reach (IPOPT
-    from the default guess: 0.12 deg²)."""
+@pytest.mark.parametrize(("name", "seed"), [
+    ("dual_arm_reach", 0), ("dual_arm_capture", 0), ("single_arm_reach", 0),
+    # seeds 4, 5 and 9 ended outside Φ_f ≤ 0.1° (violation 1.5 to 53) before the local search
+    # repaired its start and searched on the constraints alone when it found nothing feasible
+    ("dual_arm_reactionless", 0), ("dual_arm_reactionless", 4),
+    ("dual_arm_reactionless", 5), ("dual_arm_reactionless", 9)])
+def test_default_swarm_solves_the_scenarios(name, seed):
+    """Issue 9's target on some seeds (experiments/bench_scenarios runs ten): SPEC §4 success
+    within 50,000 evaluations, and Φ_int ≤ 1 deg² on dual_arm_reach."""
     p = problems.get(name)
-    r = ConstrainedPSO(max_evaluations=50_000).solve(p, seed=0)
+    r = ConstrainedPSO(max_evaluations=50_000).solve(p, seed=seed)
     m = p.metrics(r.x, torques=False)
     assert m["success"], m
     if name == "dual_arm_reach":
@@ -272,4 +276,5 @@ def test_same_seed_same_run_whatever_the_blas_threads():
         with threadpool_limits(limits=threads, user_api="blas"):
             runs.append(ConstrainedPSO(max_iterations=10).solve(p, seed=0))
     np.testing.assert_array_equal(runs[0].x, runs[1].x)
-    assert runs[0].njev == runs[1].njev > 0
+    np.testing.assert_array_equal(runs[0].history["f"], runs[1].history["f"])
+    assert runs[0].nfev == runs[1].nfev

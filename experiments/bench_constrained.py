@@ -5,7 +5,8 @@ Every run: default options except the variant's, at most ``--evaluations`` evalu
 (derivative evaluations included), stopped at success: the CEC criterion — every G ≤ 0 without
 slack (equalities |h| ≤ 1e-4), f − f* ≤ 1e-4 — checked on the returned point by
 :meth:`problems.benchmarks.Benchmark.solved`. g20 (no known feasible point) is run and reported,
-not counted. Writes ``results/<stem>_benchmarks.{csv,md}`` (per problem and variant) and
+not counted. Writes ``results/<stem>_runs.csv`` (a row per run, as each ends),
+``results/<stem>_benchmarks.{csv,md}`` (per problem and variant) and
 ``results/<stem>_summary.{csv,md}`` (per variant) and prints both. Peers (``--variants
 cma_es,pygmo_gaco,...``) get the same functions, budget and seeds, and no early stop.
 
@@ -24,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.report import write_table
+from experiments.report import gather_rows, write_table
 from problems.benchmarks import CEC2006, TOLERANCE, UNCOUNTED
 from problems.problem import Problem
 from solvers import TYPES, ConstrainedPSO
@@ -130,7 +131,8 @@ def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     jobs = [(v, n, s, args.evaluations) for v in variants for n in names
             for s in range(args.seeds if v == "default" else args.ablation_seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
-        runs = pd.DataFrame(pool.map(run, *zip(*jobs, strict=True), chunksize=4))
+        runs = gather_rows(pool.map(run, *zip(*jobs, strict=True), chunksize=4),
+                           args.out / f"{args.stem}_runs.csv")
     table, summary = per_problem(runs), per_variant(runs)
     budget = f"at most {args.evaluations:,} evaluations per run (derivatives included)"
     criterion = ("success: the returned point meets every g ≤ 0 without slack and every "

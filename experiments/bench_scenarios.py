@@ -25,7 +25,7 @@ import pandas as pd
 
 import problems
 from experiments import bench_constrained
-from experiments.report import write_table
+from experiments.report import gather_rows, write_table
 from solvers import ConstrainedPSO
 
 SCENARIOS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach")
@@ -89,14 +89,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     jobs = [(v, n, s, args.evaluations) for s in range(args.seeds) for n in names
             for v in variants]  # seed by seed, so that a run cut short has every row
     with ProcessPoolExecutor(args.jobs) as pool:
-        rows = []
-        for row in pool.map(run, *zip(*jobs, strict=True)):
-            print(", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                            for k, v in row.items()), flush=True)
-            rows.append(row)
-    runs = pd.DataFrame(rows)
-    args.out.mkdir(parents=True, exist_ok=True)
-    runs.to_csv(args.out / f"{args.stem}_runs.csv", index=False)
+        runs = gather_rows(pool.map(run, *zip(*jobs, strict=True)),
+                           args.out / f"{args.stem}_runs.csv")
     table = summary(runs)
     write_table(table, args.out, f"{args.stem}_summary",
                 f"The constrained swarm on the scenarios, {args.seeds} seeds, at most "

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+from collections.abc import Iterable
 from pathlib import Path
 
 import pandas as pd
@@ -22,3 +24,24 @@ def write_table(table: pd.DataFrame, directory: Path, stem: str, caption: str,
         (directory / f"{stem}.tex").write_text(shown.to_latex(
             index=False, float_format=f"%{floatfmt}", caption=caption, na_rep="--",
             label=f"tab:{stem}"))
+
+
+def gather_rows(rows: Iterable[dict], path: Path, show: bool = True) -> pd.DataFrame:
+    """The dicts of ``rows`` as they come, each appended to the CSV file ``path`` at once (a
+    benchmark cut short keeps every finished row) and, with ``show``, printed; then all of them
+    as one table."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    done: list[dict] = []
+    with open(path, "w", newline="") as f:
+        writer = None
+        for row in rows:
+            if writer is None:
+                writer = csv.DictWriter(f, fieldnames=list(row))
+                writer.writeheader()
+            writer.writerow(row)
+            f.flush()
+            done.append(row)
+            if show:
+                print(", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                for k, v in row.items()), flush=True)
+    return pd.DataFrame(done)

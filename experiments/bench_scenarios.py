@@ -10,7 +10,7 @@ prints the summary. The issue 9 target: the default swarm, 10 seeds, 50,000 eval
 10 successes on each of the four scenarios and median Φ_int ≤ 1 deg² on ``dual_arm_reach``.
 
     python -m experiments.bench_scenarios [--seeds 10] [--evaluations 50000] [--jobs 1]
-        [--variants default,finite_differences,paper] [--scenarios dual_arm_reach,...]
+        [--variants default,exact_jacobian,paper] [--scenarios dual_arm_reach,...]
 """
 
 from __future__ import annotations
@@ -30,11 +30,11 @@ from solvers import ConstrainedPSO
 
 SCENARIOS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach")
 
-VARIANTS = {**bench_constrained.VARIANTS, "finite_differences": {"exact_jacobian": False},
+VARIANTS = {**bench_constrained.VARIANTS, "exact_jacobian": {"exact_jacobian": True},
             "no_initial_guess": {"initial_guess": False}}
 """Options of each row: those of the CEC 2006 ablation (the default swarm, the paper's, the
-default without one part), the default with differences for its derivatives, and without the
-default guess in its initial swarm."""
+default without one part), the default with the exact Jacobian instead of differences, and
+without the default guess in its initial swarm."""
 
 
 @functools.cache

@@ -9,13 +9,15 @@ from experiments import bench_scenarios
 
 def test_scenario_benchmark_writes_runs_and_summary(tmp_path):
     table = bench_scenarios.main(["--seeds", "2", "--evaluations", "800", "--scenarios",
-                                  "planar_reach", "--variants", "default,paper",
+                                  "planar_reach", "--variants", "default,paper,exact_jacobian",
                                   "--out", str(tmp_path), "--stem", "s"])
     runs = pd.read_csv(tmp_path / "s_runs.csv")
-    assert len(runs) == 4 and (runs["evaluations"] <= 800).all()
-    assert (runs.loc[runs["variant"] == "paper", "njev"] == 0).all()  # SPEC §5: no derivatives
+    assert len(runs) == 6 and (runs["evaluations"] <= 800).all()
+    njev = runs.groupby("variant")["njev"].min()
+    assert njev["paper"] == 0  # SPEC §5: no derivatives
+    assert njev["default"] == 0 and njev["exact_jacobian"] > 0  # differences unless asked
     for variant, g in runs.groupby("variant"):
         row = table[table["variant"] == variant].iloc[0]
         assert row["successes"] == g["success"].sum() and row["runs"] == 2
         assert row["median_phi_int_deg2"] == g["phi_int_deg2"].median()
-    assert (tmp_path / "s_summary.md").read_text().count("planar_reach") == 2
+    assert (tmp_path / "s_summary.md").read_text().count("planar_reach") == 3

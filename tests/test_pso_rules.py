@@ -209,12 +209,7 @@ def test_paper_mutation_is_gaussian_around_gbest():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [
-    "g03", "g05", "g10", "g13", "g17", "g21",
-    # a known regression of the periodic local search and the one-thread BLAS: 2 of seeds 0-3
-    # solve g23 (with local_period 0 also 2 of 4), where the swarm before solved 10 of 10
-    pytest.param("g23", marks=pytest.mark.xfail(reason="g23: 2 of 4 seeds since the periodic "
-                                                 "local search", strict=False))])
+@pytest.mark.parametrize("name", ["g03", "g05", "g10", "g13", "g17", "g21", "g23"])
 def test_default_swarm_solves_hard_cec_problems(name):
     """Equality-constrained and badly scaled CEC 2006 problems, by the competition's criterion,
     default options, ≤ 500,000 evaluations."""

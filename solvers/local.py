@@ -57,11 +57,11 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
            max_iterations: int) -> Archive:
     """SLSQP on min F s.t. G ≤ 0 inside the box, with the Jacobians of
     :meth:`Evaluations.jacobian`, from x0 (first :func:`repair`-ed if it is infeasible), then
-    :func:`repair` of its last iterate if that is infeasible. If no point evaluated so far is
-    feasible, SLSQP once more from the best of them on the constraints alone (zero objective),
-    then the same repair: on ``dual_arm_reactionless`` the non-smooth t_f of the time rule keeps
-    the first search outside the feasible set. Returns the best point it evaluated by Deb's
-    rules (every point also goes to the run's archive). A
+    :func:`repair` of its last iterate if that is infeasible. If no point this search has
+    evaluated is feasible, SLSQP once more from the best of them on the constraints alone (zero
+    objective), then the same repair: on ``dual_arm_reactionless`` the non-smooth t_f of the
+    time rule keeps the first search outside the feasible set. Returns the best point it
+    evaluated by Deb's rules (every point also goes to the run's archive). A
     :class:`~solvers.evaluation.BudgetExhausted` propagates."""
     cache: dict[bytes, tuple] = {}
     best = Archive()

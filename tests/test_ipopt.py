@@ -115,16 +115,15 @@ def test_ipopt_reports_failure_honestly():
 
 @pytest.mark.slow
 def test_pso_reaches_the_planar_optimum_in_most_seeds():
-    """The default swarm of the CEC 2006 work reaches the grid optimum within 1e-3 in 16 of
-    the 20 seeds (the swarm before it: 18 or more); a known regression on this problem, where
-    the optimum sits on a joint limit."""
+    """The default swarm reaches the grid optimum (on a joint limit) within 1e-3 in all 20
+    seeds (f within 1e-7 relative of it; one seed of slack for another machine's rounding)."""
     reference = json.loads(OPTIMUM.read_text())["f"]
     p = problems.get("planar_reach")
     hits = 0
     for seed in range(20):
         r = ConstrainedPSO(max_iterations=10**9, max_evaluations=200_000).solve(p, seed=seed)
         hits += r.feasible and (r.f - reference) / reference <= 1e-3
-    assert hits >= 16
+    assert hits >= 19
 
 
 @pytest.mark.slow

@@ -2,8 +2,8 @@
 of its parts buys there (ablation).
 
 Every run: default options except the variant's, at most ``--evaluations`` evaluations
-(a Jacobian row charged n_var + 1, exact or by differences). Success is SPEC §4's
-(:meth:`~problems.scenario.ScenarioProblem.succeeded`). Writes
+(derivatives charged: n_var per Jacobian by differences, n_var + 1 per exact row). Success is
+SPEC §4's (:meth:`~problems.scenario.ScenarioProblem.succeeded`). Writes
 ``results/<stem>_runs.csv`` (one row per run) and ``results/<stem>_summary.{csv,md}`` (per
 scenario and variant: successes, median Φ_int in deg², median objective, median wall time) and
 prints the summary. The issue 9 target: the default swarm, 10 seeds, 50,000 evaluations, ≥ 9 of
@@ -67,6 +67,18 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def write_summary(runs: pd.DataFrame, out: Path, stem: str, seeds: int,
+                  evaluations: int) -> pd.DataFrame:
+    """:func:`summary` of ``runs`` written as ``<out>/<stem>_summary.{csv,md}``; returned."""
+    table = summary(runs)
+    write_table(table, out, f"{stem}_summary",
+                f"The constrained swarm on the scenarios, {seeds} seeds, at most "
+                f"{evaluations:,} evaluations per run (derivatives included: n_var per Jacobian "
+                "by differences, n_var + 1 per exact row); success: SPEC §4 (e_p ≤ 5 mm, "
+                "e_o ≤ 0.5° on every arm, every constraint met).", floatfmt=".4g")
+    return table
+
+
 def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
@@ -91,12 +103,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     with ProcessPoolExecutor(args.jobs) as pool:
         runs = gather_rows(pool.map(run, *zip(*jobs, strict=True)),
                            args.out / f"{args.stem}_runs.csv")
-    table = summary(runs)
-    write_table(table, args.out, f"{args.stem}_summary",
-                f"The constrained swarm on the scenarios, {args.seeds} seeds, at most "
-                f"{args.evaluations:,} evaluations per run (a Jacobian row charged n_var + 1); "
-                "success: SPEC §4 (e_p ≤ 5 mm, e_o ≤ 0.5° on every arm, every constraint met).",
-                floatfmt=".4g")
+    table = write_summary(runs, args.out, args.stem, args.seeds, args.evaluations)
     print(table.to_string(index=False))
     return table
 

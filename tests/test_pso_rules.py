@@ -272,4 +272,5 @@ def test_same_seed_same_run_whatever_the_blas_threads():
             runs.append(ConstrainedPSO(max_iterations=10).solve(p, seed=0))
     np.testing.assert_array_equal(runs[0].x, runs[1].x)
     np.testing.assert_array_equal(runs[0].history["f"], runs[1].history["f"])
-    assert runs[0].nfev == runs[1].nfev
+    swarm_alone = 40 * 11 + 10  # the moves and one mutation per iteration: the rest is the
+    assert runs[0].nfev == runs[1].nfev > 2 * swarm_alone  # repair's and local search's

@@ -167,8 +167,8 @@ class ConstrainedPSO:
         already (0: on stagnation only; a slowly improving swarm may never stagnate).
         Both use forward differences, or the problem's exact Jacobian if it has one and
         exact_jacobian [False]; every evaluation is charged. (On the scenarios differences
-        are as good at the same charge, 3 times faster in wall time, and need no Jacobian
-        kernel compiled: ``experiments.bench_scenarios``.)
+        are as good at the same charge, take half the wall time and need no Jacobian kernel
+        compiled: ``results/scenario_swarm_summary.md``.)
         initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
         swarm. initial_swarm [None] (rows of starting points, the rest drawn uniformly).
         target [None] (stop once a feasible f ≤ target); stall_window [None] (stop after this

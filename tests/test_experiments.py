@@ -50,7 +50,8 @@ pso = { max_iterations = 10 }
 ipopt = { compiled = false, max_iterations = 10 }
 """
 
-# a sweep long enough to interrupt: 12 runs of about a second each
+# a sweep long enough to interrupt: 12 runs of about three seconds each (with shorter runs the
+# sweep can end before the signal lands)
 SLOW = """
 name = "slow"
 seeds = 12
@@ -59,7 +60,7 @@ seeds = 12
 
 [solvers.PSO]
 type = "ConstrainedPSO"
-max_iterations = 120
+max_iterations = 600
 """
 
 

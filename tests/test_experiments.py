@@ -50,8 +50,7 @@ pso = { max_iterations = 10 }
 ipopt = { compiled = false, max_iterations = 10 }
 """
 
-# a sweep long enough to interrupt: 12 runs of about three seconds each (with shorter runs the
-# sweep can end before the signal lands)
+# a sweep long enough to interrupt: 12 runs of about a second each
 SLOW = """
 name = "slow"
 seeds = 12
@@ -60,7 +59,7 @@ seeds = 12
 
 [solvers.PSO]
 type = "ConstrainedPSO"
-max_iterations = 600
+max_iterations = 120
 """
 
 
@@ -195,9 +194,12 @@ def test_unfinished_or_corrupt_run_files_do_not_count_as_finished(tmp_path):
 
 
 def _sweep_process(path: Path, out: Path) -> subprocess.Popen:
+    """The sweep as a child process that takes Ctrl-C, even where the test runner ignores it (a
+    shell's background job does, and Python then keeps SIGINT ignored)."""
     return subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(path), "--out",
                              str(out), "--jobs", "2", "--no-figures", "--quiet"], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_runs(run_dir: Path, count: int, process: subprocess.Popen,

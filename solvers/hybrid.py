@@ -9,7 +9,7 @@ from solvers import options as opt
 from solvers.feasibility import better
 from solvers.ipopt import Ipopt
 from solvers.pso import ConstrainedPSO
-from solvers.result import Result
+from solvers.result import Result, judge
 
 
 class Hybrid:
@@ -19,7 +19,9 @@ class Hybrid:
 
     Runs :class:`ConstrainedPSO` with the ``pso`` options, then :class:`Ipopt` with the
     ``ipopt`` options from the swarm's best point, and keeps the polished point only if it is
-    strictly better by Deb's rules (like scipy's ``polish``). Both stages are in ``info``.
+    strictly better by Deb's rules (like scipy's ``polish``). Both stages are in ``info``. Its
+    ``success`` is that of the point it returns (the problem's criteria): an IPOPT stage that
+    stops at its iteration cap with a better point is a normal end of the hybrid.
     """
 
     name = "hybrid"
@@ -43,7 +45,8 @@ class Hybrid:
         stage = "ipopt" if kept is polish else "pso"
         return Result(
             x=kept.x, f=kept.f, violation=kept.violation, feasible=kept.feasible,
-            success=kept.success,
+            success=judge(problem, kept.x, kept.feasible,
+                          swarm.status not in ("interrupted", "running")),
             status=f"{swarm.status}+{polish.status}",
             message=f"PSO: {swarm.message}; IPOPT: {polish.message}; kept the {stage} point",
             nit=swarm.nit + polish.nit, nfev=swarm.nfev + polish.nfev,

@@ -93,9 +93,16 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
     constraints = [] if ev.problem.n_con == 0 else [
         {"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
 
+    def onto_feasible(x: np.ndarray) -> None:
+        """x (clipped to the box) evaluated and, if infeasible, repaired."""
+        x, F, G, _ = values(x)
+        V = violation(G)
+        if V[0] > 0:
+            best.offer(*repair(ev, x[None, :], F, V, G, REPAIR_STEPS, lower, upper))
+
     def sqp(start: np.ndarray, objective, gradient) -> None:
-        """SLSQP from ``start``, then its last iterate repaired if infeasible (a failed SLSQP
-        keeps what it evaluated)."""
+        """SLSQP from ``start``, then its last iterate onto the feasible set: SLSQP's iterates
+        approach it from outside (a failed SLSQP keeps what it evaluated)."""
         try:
             end = minimize(objective, start, jac=gradient,
                            bounds=list(zip(lower, upper, strict=True)),
@@ -103,16 +110,9 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
                            options={"maxiter": max_iterations, "ftol": 1e-12}).x
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):
             return
-        x, F, G, _ = values(end)
-        V = violation(G)
-        if V[0] > 0:  # SLSQP's iterates approach the feasible set from outside: step onto it
-            best.offer(*repair(ev, x[None, :], F, V, G, REPAIR_STEPS, lower, upper))
+        onto_feasible(end)
 
-    start = np.clip(x0, lower, upper)
-    _, F, G, _ = values(start)
-    V = violation(G)
-    if V[0] > 0:  # an infeasible start: onto the feasible set first
-        best.offer(*repair(ev, start[None, :], F, V, G, REPAIR_STEPS, lower, upper))
+    onto_feasible(x0)
     sqp(best.x, fun, lambda x: derivatives(x)[0])
     if best.v > 0:
         sqp(best.x, lambda x: 0.0, np.zeros_like)

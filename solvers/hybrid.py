@@ -9,7 +9,7 @@ from solvers import options as opt
 from solvers.feasibility import better
 from solvers.ipopt import Ipopt
 from solvers.pso import ConstrainedPSO
-from solvers.result import Result, judge
+from solvers.result import UNFINISHED, Result, judge
 
 
 class Hybrid:
@@ -45,8 +45,7 @@ class Hybrid:
         stage = "ipopt" if kept is polish else "pso"
         return Result(
             x=kept.x, f=kept.f, violation=kept.violation, feasible=kept.feasible,
-            success=judge(problem, kept.x, kept.feasible,
-                          swarm.status not in ("interrupted", "running")),
+            success=judge(problem, kept.x, kept.feasible, swarm.status not in UNFINISHED),
             status=f"{swarm.status}+{polish.status}",
             message=f"PSO: {swarm.message}; IPOPT: {polish.message}; kept the {stage} point",
             nit=swarm.nit + polish.nit, nfev=swarm.nfev + polish.nfev,

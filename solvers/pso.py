@@ -23,7 +23,7 @@ from solvers import options as opt
 from solvers.evaluation import BudgetExhausted, Evaluations
 from solvers.feasibility import best_index, better, worst_index
 from solvers.local import polish, repair
-from solvers.result import Result, judge
+from solvers.result import UNFINISHED, Result, judge
 
 DEFAULTS = {
     "preset": "default",
@@ -510,7 +510,7 @@ class _Run:
                                       f"(violation {a.v:.3g}, largest {a.maxcv:.3g})")
         return Result(x=a.x.copy(), f=float(a.f), violation=float(a.v), feasible=feasible,
                       success=judge(self.problem, a.x, feasible,
-                                    status not in ("interrupted", "running")),
+                                    status not in UNFINISHED),
                       status=status, message=message, nit=self.nit, nfev=self.ev.nfev,
                       wall_time=time.perf_counter() - self.start, seed=self.seed,
                       solver=self.pso.name,

@@ -61,6 +61,10 @@ class Result:
                 f"nfev={self.nfev}, wall_time={self.wall_time:.2f})")
 
 
+UNFINISHED = ("interrupted", "running")
+"""Statuses of a run that did not end by itself (a result of it is never a success)."""
+
+
 def judge(problem, x: np.ndarray, feasible: bool, ended: bool) -> bool:
     """A result's ``success``: the solver ended normally (``ended``) and x meets the problem's
     own criteria (``problem.succeeded(x)``), or is ``feasible`` when the problem has none."""

@@ -16,7 +16,6 @@ prints the summary. The issue 9 target: the default swarm, 10 seeds, 50,000 eval
 from __future__ import annotations
 
 import argparse
-import functools
 import math
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -26,6 +25,7 @@ import pandas as pd
 import problems
 from experiments import bench_constrained
 from experiments.report import gather_rows, write_table
+from experiments.runs import problem_of
 from solvers import ConstrainedPSO
 
 SCENARIOS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach")
@@ -37,14 +37,9 @@ default without one part), the default with the exact Jacobian instead of differ
 without the default guess in its initial swarm."""
 
 
-@functools.cache
-def scenario(name: str) -> problems.ScenarioProblem:
-    return problems.get(name)
-
-
 def run(variant: str, name: str, seed: int, evaluations: int) -> dict:
     """One run and the SPEC §4 metrics of its returned point."""
-    p = scenario(name)
+    p = problem_of(name, {})  # built once per process
     r = ConstrainedPSO(max_evaluations=evaluations, **VARIANTS[variant]).solve(p, seed=seed)
     m = p.metrics(r.x, torques=False)
     return {"variant": variant, "scenario": name, "seed": seed, "success": m["success"],

@@ -174,9 +174,9 @@ class Rollout:
                      ca.mtimes(p, ca.DM(derivative_basis(self.degree, self.gauss, 1))))
         omega = self.model.base_omega.map(3 * steps)(*nodes)
         q0 = ca.DM([1.0, 0.0, 0.0, 0.0])
-        ends, nodes = magnus_step(steps).mapaccum("magnus", steps)(q0, omega)
+        ends, inner = magnus_step(steps).mapaccum("magnus", steps)(q0, omega)
         starts = ca.horzcat(q0, ends[:, :-1])
-        quat = ca.reshape(ca.vertcat(starts, ca.reshape(nodes, 12, steps)), 4, 4 * steps)
+        quat = ca.reshape(ca.vertcat(starts, ca.reshape(inner, 12, steps)), 4, 4 * steps)
         return {"quat": ca.horzcat(quat, ends[:, -1]), "omega": omega,
                 "r_g": self.model.system_com(p[:, 0])}
 

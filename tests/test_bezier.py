@@ -132,7 +132,6 @@ def test_symbolic_and_numeric_maps_agree(end, rng):
     np.testing.assert_allclose(g_sym.ravel(), bz.hull_conditions(x), atol=1e-12)
 
 
-
 @pytest.mark.parametrize("end", ["rest", "velocity", "free"])
 def test_sample_kernel_is_the_curve_and_its_derivatives(end, rng):
     bz = bezier("dasr7", end=end, tf_mode="variable")
@@ -143,6 +142,7 @@ def test_sample_kernel_is_the_curve_and_its_derivatives(end, rng):
     for out, (times, order) in zip(outputs, [(tau, 0), (tau[::-1], 1), (tau, 2)], strict=True):
         expected = p @ derivative_basis(bz.degree, times, order)
         np.testing.assert_allclose(np.array(out), expected, rtol=1e-13, atol=1e-12)
+
 
 def test_bad_bezier_inputs():
     r = robot("dasr7")

@@ -124,7 +124,6 @@ def test_interrupted_build_leaves_no_temporary_file(tmp_path):
     assert not stale.exists()
 
 
-
 def test_functions_sharing_a_kernel_are_compiled_into_one_library(tmp_path, monkeypatch):
     """The gradient and Hessian of f(x) = sin(x0) x1 + x0², both calling one SX kernel: one
     library, against the closed forms."""
@@ -145,6 +144,7 @@ def test_functions_sharing_a_kernel_are_compiled_into_one_library(tmp_path, monk
                                [np.cos(a) * b + 2 * a, np.sin(a)], rtol=1e-14)
     np.testing.assert_allclose(np.array(built[1]([a, b])),
                                [[2 - np.sin(a) * b, np.cos(a)], [np.cos(a), 0.0]], rtol=1e-14)
+
 
 # -- sweeps: faults, locks, damaged files ---------------------------------------------------------
 

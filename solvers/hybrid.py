@@ -11,14 +11,23 @@ from solvers.ipopt import Ipopt
 from solvers.pso import ConstrainedPSO
 from solvers.result import UNFINISHED, Result, judge
 
+SWARM_BUDGET = {"max_evaluations": 12_000}
+"""The swarm stage's budget when ``pso`` gives none: the paper's (40 particles × 300
+iterations). IPOPT then costs about as much as after a longer search: in a probe of the four
+scenarios (seeds 0–2) the hybrid took 0.2–0.5 of multistart IPOPT's time (one run 1.1), against
+0.8–1.8 after the default swarm's 300 iterations (56,000–210,000 evaluations), every run a
+SPEC §4 success either way."""
+BUDGETS = ("max_iterations", "max_evaluations", "max_time")
+
 
 class Hybrid:
     """ConstrainedPSO, then IPOPT from the swarm's best point.
 
     ``Hybrid(pso={...}, ipopt={...}).solve(problem, seed=...)``.
 
-    Runs :class:`ConstrainedPSO` with the ``pso`` options, then :class:`Ipopt` with the
-    ``ipopt`` options from the swarm's best point, and keeps the polished point only if it is
+    Runs :class:`ConstrainedPSO` with the ``pso`` options (with no budget among them, the
+    paper's 12,000 evaluations: :data:`SWARM_BUDGET`), then :class:`Ipopt` with the ``ipopt``
+    options from the swarm's best point, and keeps the polished point only if it is
     strictly better by Deb's rules (like scipy's ``polish``). Both stages are in ``info``. Its
     ``success`` is that of the point it returns (the problem's criteria): an IPOPT stage that
     stops at its iteration cap with a better point is a normal end of the hybrid.
@@ -30,7 +39,10 @@ class Hybrid:
         for field, value in (("pso", pso), ("ipopt", ipopt)):
             if value is not None and not isinstance(value, dict):
                 raise ValueError(f"option {field} must be a dict of options, got {value!r}")
-        self.pso = ConstrainedPSO(**(pso or {}))
+        pso = dict(pso or {})
+        if not any(pso.get(budget) is not None for budget in BUDGETS):
+            pso.update(SWARM_BUDGET)
+        self.pso = ConstrainedPSO(**pso)
         self.ipopt = Ipopt(**(ipopt or {}))
 
     def solve(self, problem: Problem, seed: int | None = None) -> Result:

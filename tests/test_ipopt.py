@@ -11,6 +11,7 @@ import pytest
 
 import problems
 from solvers import ConstrainedPSO, Hybrid, Ipopt
+from solvers.hybrid import BUDGETS
 
 OPTIMUM = Path(__file__).resolve().parents[1] / "results" / "planar_reach_optimum.json"
 
@@ -99,6 +100,17 @@ def test_hybrid_single_arm_reach_succeeds():
     assert p.metrics(r.x, torques=False)["success"]
 
 
+def test_hybrid_swarm_has_the_paper_budget_unless_given_one():
+    """No budget in ``pso``: the paper's 12,000 evaluations; any budget given replaces it, so
+    a run given only iterations or only seconds is not cut short by the default."""
+    options = Hybrid().pso.options
+    assert options["max_evaluations"] == 12_000 and options["max_iterations"] is None
+    for budget, value in (("max_iterations", 50), ("max_time", 5.0), ("max_evaluations", 900)):
+        options = Hybrid(pso={budget: value, "swarm_size": 30}).pso.options
+        assert options[budget] == value and options["swarm_size"] == 30
+        assert [k for k in BUDGETS if options[k] is not None] == [budget]
+
+
 def test_ipopt_on_planar_reach_reaches_the_grid_optimum():
     reference = json.loads(OPTIMUM.read_text())
     p = problems.get("planar_reach")
@@ -142,8 +154,7 @@ def test_hybrid_succeeds_on_the_dual_arm_scenarios(name):
     """From the PSO's best point IPOPT converges to a SPEC §4 success (a first run also builds
     the problem's compiled derivatives: a few minutes)."""
     p = problems.get(name)
-    r = Hybrid(pso={"max_evaluations": 12_000, "max_iterations": 10**9},
-               ipopt={"max_iterations": 1000}).solve(p, seed=0)
+    r = Hybrid(ipopt={"max_iterations": 1000}).solve(p, seed=0)  # the swarm: 12,000
     assert r.info["ipopt"].status == "Solve_Succeeded"
     assert r.info["kept"] == "ipopt"
     assert p.metrics(r.x, torques=False)["success"]

@@ -4,12 +4,13 @@ All paths evaluate the same batch of 40 points in one process: the attitude roll
 Magnus, the problem's N steps), the final end-effector poses and the capsule clearances at the
 check times. The compiled (with the default fast flags and with portable ``-O2``) and VM paths are
 ``Problem.evaluate``; the baseline is a Python loop over Pinocchio doing the same work with the
-same integrator (twists from its centroidal map, poses from its forward kinematics, clearances
-from coal). Their results are checked equal first. Prints rollouts/s for each, the ratio of the
-compiled path to the loop, then the accuracy of the default options on the batch's first points:
-the final base attitude against a converged reference (the same scheme at 400 steps) and an
-independent solve_ivp replay (Pinocchio's twists, rtol 1e-12), and the relative error of Φ_int
-against the 400-step reference. Ends with ``speedup: <n>x``.
+same integrator (twists from its centroidal map, poses from its forward kinematics, clearances from
+coal). Their results are checked equal first. Prints rollouts/s for each (the best of five windows,
+the paths taking turns), the ratio of the compiled path to the loop, then the accuracy of the
+default options on the batch's first points: the final base attitude against a converged reference
+(the same scheme at 400 steps) and an independent solve_ivp replay (Pinocchio's twists, rtol
+1e-12), and the relative error of Φ_int against the 400-step reference. Ends with ``speedup:
+<n>x``.
 
     python -m experiments.bench_problems [--batch 40] [--seconds 3]
 """
@@ -22,7 +23,7 @@ import os
 import numpy as np
 
 import problems
-from experiments.bench_rollout import cpu_name, rate, report
+from experiments.bench_rollout import cpu_name, rates, report
 from trajopt import pinocchio_reference as ref
 from trajopt.batch import BatchedFunction
 from trajopt.codegen import PORTABLE_FLAGS, compile_function
@@ -78,7 +79,8 @@ def accuracy(p: problems.ScenarioProblem, X: np.ndarray) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="points per evaluate call")
-    parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement, s")
+    parser.add_argument("--seconds", type=float, default=3.0,
+                        help="time per path, s (taken in turns)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--accuracy-points", type=int, default=5,
                         help="points of the batch whose accuracy is checked")
@@ -114,22 +116,21 @@ def main(argv: list[str] | None = None) -> float:
     portable = BatchedFunction(compile_function(fast.evaluator, PORTABLE_FLAGS),
                                fast.batched.threads)
     np.testing.assert_allclose(portable(X)[0][:, 0], fast.evaluate(X)[0], rtol=1e-9)
-    compiled = rate(lambda: fast.evaluate(X), args.seconds, args.batch)
-    plain = rate(lambda: portable(X), args.seconds, args.batch)
-    machine = rate(lambda: vm.evaluate(X), args.seconds, args.batch)
     counter = iter(range(10**9))
-    loop = rate(lambda: pinocchio_evaluation(fast, geom, X[next(counter) % args.batch]),
-                args.seconds, 1)
     label = f"compiled CasADi, batch of {args.batch}, {fast.batched.threads} threads"
     baseline = "Python loop over Pinocchio and coal"
+    measured = rates({
+        label: (lambda: fast.evaluate(X), args.batch),
+        f"the same, compiled with {' '.join(PORTABLE_FLAGS)}": (lambda: portable(X), args.batch),
+        f"CasADi virtual machine, batch of {args.batch}": (lambda: vm.evaluate(X), args.batch),
+        baseline: (lambda: pinocchio_evaluation(fast, geom, X[next(counter) % args.batch]), 1)},
+        args.seconds)
     errors = accuracy(fast, X[:args.accuracy_points])
     print(f"default options (N = {fast.options.steps}) on {args.accuracy_points} points: "
           f"final attitude error {errors['converged']:.1e} rad against N = "
           f"{REFERENCE_STEPS}, {errors['solve_ivp']:.1e} rad against solve_ivp; "
           f"Φ_int relative error {errors['phi_int']:.1e}")
-    return report({label: compiled, f"the same, compiled with {' '.join(PORTABLE_FLAGS)}": plain,
-                   f"CasADi virtual machine, batch of {args.batch}": machine, baseline: loop},
-                  label, baseline)
+    return report(measured, label, baseline)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@ Both paths roll out the same random DASR-7 trajectories (degree 7, N Magnus step
 quaternion, base position and end-effector poses) in one process; their results are checked equal
 at the step ends before anything is timed. The compiled path computes the 4N+1 samples of a
 :class:`~trajopt.trajectory.Trajectory` (ω_b and poses at each), the loop only the N+1 step ends.
-Prints rollouts/s for each and ends with ``speedup: <n>x``.
+Prints rollouts/s for each (the best of five windows, the paths taking turns) and ends with
+``speedup: <n>x``.
 
     python -m experiments.bench_rollout [--batch 40] [--steps 20] [--seconds 3]
 """
@@ -45,16 +46,30 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
-def rate(fn, seconds: float, per_call: int) -> float:
-    """Calls ``fn`` for at least ``seconds`` (after one warm-up call); returns items per second."""
-    fn()
-    calls, start = 0, time.perf_counter()
-    while True:
+WINDOWS = 5
+"""Measurement windows per path: each path's rate is its best window (as ``timeit`` advises:
+slower windows are other processes' interference), and the paths take turns window by window,
+so a change in the machine's load between paths does not enter their ratio."""
+
+
+def rates(paths: dict[str, tuple], seconds: float, windows: int = WINDOWS) -> dict[str, float]:
+    """Items per second of each path ``label: (fn, items per call)``: one warm-up call each,
+    then ``windows`` rounds in which every path runs for ``seconds / windows``; the best round
+    of each path."""
+    for fn, _ in paths.values():
         fn()
-        calls += 1
-        elapsed = time.perf_counter() - start
-        if elapsed >= seconds:
-            return calls * per_call / elapsed
+    best = dict.fromkeys(paths, 0.0)
+    for _ in range(windows):
+        for label, (fn, per_call) in paths.items():
+            calls, start = 0, time.perf_counter()
+            while True:
+                fn()
+                calls += 1
+                elapsed = time.perf_counter() - start
+                if elapsed >= seconds / windows:
+                    break
+            best[label] = max(best[label], calls * per_call / elapsed)
+    return best
 
 
 def report(rates: dict[str, float], fast: str, baseline: str) -> float:
@@ -72,7 +87,8 @@ def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="rollouts per batched call")
     parser.add_argument("--steps", type=int, default=20, help="integrator steps N")
-    parser.add_argument("--seconds", type=float, default=3.0, help="time per measurement, s")
+    parser.add_argument("--seconds", type=float, default=3.0,
+                        help="time per path, s (taken in turns)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.batch < 1 or args.steps < 1 or args.seconds <= 0:
@@ -97,13 +113,13 @@ def main(argv: list[str] | None = None) -> float:
     if worst > 1e-10:
         raise SystemExit("the compiled rollout and the Pinocchio loop disagree")
 
-    compiled = rate(lambda: rollout.evaluate(curves), args.seconds, args.batch)
     counter = iter(range(10**9))
-    pinocchio = rate(lambda: ref.rollout_loop(robot, curves[next(counter) % args.batch],
-                                              args.steps), args.seconds, 1)
-    fast = f"compiled CasADi, batched over {rollout.threads} threads"
-    return report({fast: compiled, "Python loop over Pinocchio": pinocchio}, fast,
-                  "Python loop over Pinocchio")
+    fast, baseline = (f"compiled CasADi, batched over {rollout.threads} threads",
+                      "Python loop over Pinocchio")
+    return report(rates({fast: (lambda: rollout.evaluate(curves), args.batch),
+                         baseline: (lambda: ref.rollout_loop(
+                             robot, curves[next(counter) % args.batch], args.steps), 1)},
+                        args.seconds), fast, baseline)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ from threadpoolctl import threadpool_limits
 
 import problems
 from problems.benchmarks import CEC2006
-from solvers import ConstrainedPSO
+from solvers import ConstrainedPSO, local
 from solvers.evaluation import Evaluations
 from solvers.local import MARGIN, polish, repair, repair_step
 from solvers.pso import DEFAULT_ITERATIONS, PRESETS
@@ -230,6 +230,56 @@ def test_local_search_steps_its_last_iterate_onto_the_feasible_set():
     _, G = p.evaluate(found.x)
     assert np.all(G < 0) and found.v == 0
     assert found.f < -0.5  # the disc's left half: f* = −√0.75 ≈ −0.866
+
+
+def spy_on_slsqp(monkeypatch, fail_first: bool = False) -> list[tuple[np.ndarray, float]]:
+    """Record (start, objective at the start) of each SLSQP call of the local search; with
+    ``fail_first`` its first call raises as SLSQP does when it breaks down."""
+    calls = []
+    real = local.minimize
+
+    def minimize(fun, x0, **options):
+        calls.append((np.array(x0, dtype=float), float(fun(x0))))
+        if fail_first and len(calls) == 1:
+            raise ValueError("SLSQP broke down")
+        return real(fun, x0, **options)
+
+    monkeypatch.setattr(local, "minimize", minimize)
+    return calls
+
+
+def test_local_search_repairs_an_infeasible_start_before_slsqp(monkeypatch):
+    """From (1.5, 1.5), outside the disc, SLSQP starts at the Gauss–Newton repair's strictly
+    feasible point and reaches the optimum (−√0.75, 0.5) from there, in one search."""
+    calls = spy_on_slsqp(monkeypatch)
+    p = circle(jacobian=True)
+    found = polish(Evaluations(p, None, None, None, 0.0), np.array([1.5, 1.5]), p.lower,
+                   p.upper, 50)
+    assert len(calls) == 1
+    _, G = p.evaluate(calls[0][0])
+    assert np.all(G < 0)
+    assert found.v == 0 and found.f == pytest.approx(-np.sqrt(0.75), abs=1e-8)
+
+
+def test_local_search_falls_back_to_the_constraints_alone(monkeypatch):
+    """Outside a disc (‖x‖ ≥ 1), min x₀ from (0.3, 0.2) with the repair switched off and the
+    first SLSQP breaking down: nothing feasible has been evaluated, so SLSQP runs once more
+    with a zero objective and lands outside the disc (its linearisation of 1 − ‖x‖²
+    overestimates, so the step is strictly feasible)."""
+    calls = spy_on_slsqp(monkeypatch, fail_first=True)
+    monkeypatch.setattr(local, "REPAIR_STEPS", 0)
+
+    def derivatives(X):
+        return np.tile([1.0, 0.0], (len(X), 1)), -2 * X[:, None, :]
+
+    p = problems.from_functions(lambda X: X[:, 0], lambda X: 1 - (X**2).sum(axis=1)[:, None],
+                                [-2.0, -2.0], [2.0, 2.0], jacobian=derivatives)
+    found = polish(Evaluations(p, None, None, None, 0.0), np.array([0.3, 0.2]), p.lower,
+                   p.upper, 20)
+    assert len(calls) == 2
+    np.testing.assert_array_equal(calls[1][0], [0.3, 0.2])  # the best point: the start
+    assert calls[0][1] == pytest.approx(0.3) and calls[1][1] == 0.0
+    assert found.v == 0 and np.sum(found.x**2) > 1
 
 
 @pytest.mark.parametrize("period", [0.0, 0.2])

@@ -13,10 +13,10 @@ from solvers.result import UNFINISHED, Result, judge
 
 SWARM_BUDGET = {"max_evaluations": 12_000}
 """The swarm stage's budget when ``pso`` gives none: the paper's (40 particles × 300
-iterations). IPOPT then costs about as much as after a longer search: in a probe of the four
-scenarios (seeds 0–2) the hybrid took 0.2–0.5 of multistart IPOPT's time (one run 1.1), against
-0.8–1.8 after the default swarm's 300 iterations (56,000–210,000 evaluations), every run a
-SPEC §4 success either way."""
+iterations). IPOPT then costs about as much as after a longer search: in ``results/paper`` (10
+seeds × 4 scenarios) the hybrid's median wall time is 0.26–0.59 of multistart IPOPT's, against
+0.67–1.6 after the default swarm's 300 iterations (56,000–207,000 evaluations), with 40 of 40
+SPEC §4 successes either way."""
 BUDGETS = ("max_iterations", "max_evaluations", "max_time")
 
 

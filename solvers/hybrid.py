@@ -8,16 +8,16 @@ from problems.problem import Problem
 from solvers import options as opt
 from solvers.feasibility import better
 from solvers.ipopt import Ipopt
-from solvers.pso import ConstrainedPSO
+from solvers.pso import BUDGETS, ConstrainedPSO
 from solvers.result import UNFINISHED, Result, judge
 
 SWARM_BUDGET = {"max_evaluations": 12_000}
-"""The swarm stage's budget when ``pso`` gives none: the paper's (40 particles × 300
-iterations). IPOPT then costs about as much as after a longer search: in ``results/paper`` (10
-seeds × 4 scenarios) the hybrid's median wall time is 0.26–0.59 of multistart IPOPT's, against
+"""The swarm stage's budget when ``pso`` gives none: the paper's 12,000 evaluations (its 40
+particles × 300 iterations; the default swarm spends most of them on its local searches'
+differences). IPOPT then costs about as much as after a longer search: in ``results/paper`` (10
+seeds × 4 scenarios) the hybrid's median wall time is 0.26–0.60 of multistart IPOPT's, against
 0.67–1.6 after the default swarm's 300 iterations (56,000–207,000 evaluations), with 40 of 40
 SPEC §4 successes either way."""
-BUDGETS = ("max_iterations", "max_evaluations", "max_time")
 
 
 class Hybrid:
@@ -40,9 +40,16 @@ class Hybrid:
             if value is not None and not isinstance(value, dict):
                 raise ValueError(f"option {field} must be a dict of options, got {value!r}")
         pso = dict(pso or {})
-        if not any(pso.get(budget) is not None for budget in BUDGETS):
+        default = not any(pso.get(budget) is not None for budget in BUDGETS)
+        if default:
             pso.update(SWARM_BUDGET)
-        self.pso = ConstrainedPSO(**pso)
+        try:
+            self.pso = ConstrainedPSO(**pso)
+        except ValueError as error:
+            if default and "max_evaluations" in str(error):
+                raise ValueError(f"{error}: the Hybrid's default swarm budget; give pso a "
+                                 f"budget of its own") from None
+            raise
         self.ipopt = Ipopt(**(ipopt or {}))
 
     def solve(self, problem: Problem, seed: int | None = None) -> Result:

@@ -82,6 +82,9 @@ VIOLATION_GAIN = 1e-3
 DEFAULT_ITERATIONS = 300
 """Iterations of a run given no budget at all (SPEC §5's T)."""
 
+BUDGETS = ("max_iterations", "max_evaluations", "max_time")
+"""The budget options: only those given apply."""
+
 
 def pso_step(x: np.ndarray, v: np.ndarray, pbest: np.ndarray, gbest: np.ndarray, w: float,
              c1: float, c2: float, r1: np.ndarray, r2: np.ndarray,
@@ -227,7 +230,7 @@ class ConstrainedPSO:
                                  f"1-D array, got {o['constraint_scale']!r}")
         if o["callback"] is not None and not callable(o["callback"]):
             raise ValueError(f"option callback must be callable, got {o['callback']!r}")
-        if all(o[k] is None for k in ("max_iterations", "max_evaluations", "max_time")):
+        if all(o[k] is None for k in BUDGETS):
             o["max_iterations"] = DEFAULT_ITERATIONS
         self.options = o
 

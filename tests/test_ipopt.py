@@ -11,7 +11,6 @@ import pytest
 
 import problems
 from solvers import ConstrainedPSO, Hybrid, Ipopt
-from solvers.hybrid import BUDGETS
 
 OPTIMUM = Path(__file__).resolve().parents[1] / "results" / "planar_reach_optimum.json"
 
@@ -101,14 +100,20 @@ def test_hybrid_single_arm_reach_succeeds():
 
 
 def test_hybrid_swarm_has_the_paper_budget_unless_given_one():
-    """No budget in ``pso``: the paper's 12,000 evaluations; any budget given replaces it, so
-    a run given only iterations or only seconds is not cut short by the default."""
-    options = Hybrid().pso.options
-    assert options["max_evaluations"] == 12_000 and options["max_iterations"] is None
+    """No budget in ``pso`` (None counts as none, a preset sets none): the paper's 12,000
+    evaluations; any budget given replaces it, so a run given only iterations or only seconds
+    is not cut short by the default."""
+    budgets = ("max_iterations", "max_evaluations", "max_time")
+    for pso in (None, {"max_evaluations": None}, {"preset": "paper"}):
+        options = Hybrid(pso=pso).pso.options
+        assert [(k, options[k]) for k in budgets if options[k] is not None] == [
+            ("max_evaluations", 12_000)]
     for budget, value in (("max_iterations", 50), ("max_time", 5.0), ("max_evaluations", 900)):
         options = Hybrid(pso={budget: value, "swarm_size": 30}).pso.options
         assert options[budget] == value and options["swarm_size"] == 30
-        assert [k for k in BUDGETS if options[k] is not None] == [budget]
+        assert [k for k in budgets if options[k] is not None] == [budget]
+    with pytest.raises(ValueError, match="max_evaluations.*default swarm budget"):
+        Hybrid(pso={"swarm_size": 20_000})
 
 
 def test_ipopt_on_planar_reach_reaches_the_grid_optimum():

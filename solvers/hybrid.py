@@ -39,17 +39,14 @@ class Hybrid:
         for field, value in (("pso", pso), ("ipopt", ipopt)):
             if value is not None and not isinstance(value, dict):
                 raise ValueError(f"option {field} must be a dict of options, got {value!r}")
-        pso = dict(pso or {})
-        default = not any(pso.get(budget) is not None for budget in BUDGETS)
-        if default:
-            pso.update(SWARM_BUDGET)
-        try:
-            self.pso = ConstrainedPSO(**pso)
-        except ValueError as error:
-            if default and "max_evaluations" in str(error):
+        given = pso or {}
+        self.pso = ConstrainedPSO(**given)  # the caller's options, with their own errors
+        if not any(given.get(budget) is not None for budget in BUDGETS):
+            try:  # with those valid, only the default budget can be at fault
+                self.pso = ConstrainedPSO(**{**given, **SWARM_BUDGET})
+            except ValueError as error:
                 raise ValueError(f"{error}: the Hybrid's default swarm budget; give pso a "
                                  f"budget of its own") from None
-            raise
         self.ipopt = Ipopt(**(ipopt or {}))
 
     def solve(self, problem: Problem, seed: int | None = None) -> Result:

@@ -114,6 +114,9 @@ def test_hybrid_swarm_has_the_paper_budget_unless_given_one():
         assert [k for k in budgets if options[k] is not None] == [budget]
     with pytest.raises(ValueError, match="max_evaluations.*default swarm budget"):
         Hybrid(pso={"swarm_size": 20_000})
+    with pytest.raises(ValueError, match=r"unknown ConstrainedPSO option\(s\) \['bogus'\]") as bad:
+        Hybrid(pso={"bogus": 1})  # its own error, which names valid options, max_evaluations
+    assert "default swarm budget" not in str(bad.value)  # among them: not the budget's fault
 
 
 def test_ipopt_on_planar_reach_reaches_the_grid_optimum():

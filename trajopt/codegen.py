@@ -10,14 +10,17 @@ time); a library is loaded only when it matches its record, and is rebuilt other
 cut short, overwritten or foreign is never loaded. A cache that cannot be written, or a build that
 fails, leaves the Function on the virtual machine with a warning.
 
-Flags: ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``;
-``-fno-semantic-interposition -fno-plt``: CasADi's helpers (``casadi_sq``, ``casadi_fmax``, ...)
-are global functions of the library, which ``-fPIC`` code otherwise calls through the PLT and
-never inlines (56 → 41 µs per point of ``dual_arm_reach.evaluate`` on one thread, the same bits);
-no ``-march=native``, whose fused multiply-adds round differently from one processor to the next
-(the evaluator of ``dual_arm_reach`` then differs in the last bits, for 1 % more evaluations per
-second). The kernels never form NaN or inf (every division is guarded, and problems reject
-non-finite input), and the tests check the compiled code against the VM.
+Flags: ``-O3``, which vectorises the loops between kernels (the same bits as ``-O2``);
+``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``; ``-fno-math-errno``, which lets
+it inline ``sqrt`` in vector code; ``-fno-semantic-interposition -fno-plt``: CasADi's helpers
+(``casadi_sq``, ``casadi_fmax``, ...) are global functions of the library, which ``-fPIC`` code
+otherwise calls through the PLT and never inlines (56 → 41 µs per point of
+``dual_arm_reach.evaluate`` on one thread, the same bits); ``-ffp-contract=off`` with the widest
+vector registers the processor has (``-mavx512f`` or ``-mavx2``, for :mod:`trajopt.lanes`): no
+fused multiply-adds, so the results are bit for bit those of plain SSE2 code on any x86-64
+processor (``-march=native`` would fuse them, and they round differently). The kernels never form
+NaN or inf (every division is guarded, and problems reject non-finite input), and the tests check
+the compiled code against the VM.
 """
 
 from __future__ import annotations
@@ -29,15 +32,42 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+import weakref
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import casadi as ca
 import platformdirs
 
-FAST_FLAGS = ("-O2", "-ffinite-math-only", "-fno-signed-zeros", "-fno-semantic-interposition",
-              "-fno-plt")
+
+def _cpu_flags() -> set[str]:
+    """The feature flags of this processor (empty when /proc/cpuinfo is not readable)."""
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("flags"):
+                    return set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return set()
+
+
+def vector_flags() -> tuple[str, ...]:
+    """``-mavx512f`` or ``-mavx2`` when this x86-64 processor has it, else nothing (SSE2)."""
+    if platform.machine() not in ("x86_64", "AMD64"):
+        return ()
+    flags = _cpu_flags()
+    return ("-mavx512f",) if "avx512f" in flags else ("-mavx2",) if "avx2" in flags else ()
+
+
+FAST_FLAGS = ("-O3", "-ffinite-math-only", "-fno-signed-zeros", "-fno-math-errno",
+              "-fno-semantic-interposition", "-fno-plt", "-ffp-contract=off", *vector_flags())
 PORTABLE_FLAGS = ("-O2",)
 DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, built in 2/3 the time
+
+T = TypeVar("T")
+_LIBRARIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Function → library
 
 
 def cache_dir() -> Path:
@@ -175,45 +205,72 @@ def _load(names: list[str], lib: Path) -> list[ca.Function] | None:
         return None
 
 
-def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS) -> ca.Function:
-    """``fn`` as a compiled external Function, or ``fn`` itself when no compiler is found.
+def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS,
+                     fallback: ca.Function | None = None) -> ca.Function:
+    """``fn`` as a compiled external Function, or ``fallback`` (default ``fn`` itself) when no
+    compiler is found.
 
     Compilation happens once per distinct source; later calls load the cached library after
     checking its size and SHA-256 against the record written when it was built. A damaged
     library (cut short, overwritten, foreign) is rebuilt. If the build fails with ``flags`` it
     is retried with the portable ``-O2``; if that fails too (or the cache cannot be written),
-    ``fn`` runs on the VM, with a warning.
+    ``fallback`` is returned (``fn`` runs on the VM), with a warning.
     """
-    return compile_functions([fn], flags)[0]
+    return compile_functions([fn], flags, None if fallback is None else [fallback])[0]
 
 
-def compile_functions(fns: list[ca.Function],
-                      flags: tuple[str, ...] = FAST_FLAGS) -> list[ca.Function]:
-    """``fns`` compiled into one library, as :func:`compile_function` does for one Function.
+def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAGS,
+                      fallbacks: list[ca.Function] | None = None) -> list[ca.Function]:
+    """``fns`` compiled into one library, as :func:`compile_function` does for one Function
+    (``fallbacks``, default ``fns``: what is returned when that fails).
 
     The functions that several of them call (for example the kernels inside both a Jacobian
     and a Hessian) are generated and compiled once: the IPOPT derivatives of ``dual_arm_reach``
     are 3.7 MB of C in one file against 5.0 MB in three.
     """
-    compiler = find_compiler()
-    if compiler is None:
-        warnings.warn("no C compiler found; CasADi functions run on the virtual machine "
-                      "(slower)", RuntimeWarning, stacklevel=2)
-        return list(fns)
     names = [fn.name() for fn in fns]
     name = "_".join(names)
-    error = None
-    try:
-        directory = cache_dir()
-    except OSError as exc:
-        directory, error = None, f"cache directory unusable: {exc}"
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         for fn in fns:
             gen.add(fn)
-        source = Path(gen.generate(tmp + os.sep))
-        code = source.read_text()
-        for attempt in (flags, PORTABLE_FLAGS) if directory is not None else ():
+        code = Path(gen.generate(tmp + os.sep)).read_text()
+
+    def load(lib: Path) -> list[ca.Function] | None:
+        loaded = _load(names, lib)
+        for fn in loaded or ():
+            _LIBRARIES[fn] = lib
+        return loaded
+
+    loaded, error = build_library(name, code, flags, load)
+    if loaded is not None:
+        return loaded
+    if error is None:
+        warnings.warn("no C compiler found; CasADi functions run on the virtual machine "
+                      "(slower)", RuntimeWarning, stacklevel=2)
+    else:
+        warnings.warn(f"compiling {name} failed, using the virtual machine: {error}",
+                      RuntimeWarning, stacklevel=2)
+    return list(fns if fallbacks is None else fallbacks)
+
+
+def build_library(name: str, code: str, flags: tuple[str, ...],
+                  load: Callable[[Path], T | None]) -> tuple[T | None, str | None]:
+    """``load`` of the cached library built from C ``code`` with ``flags`` (retried with the
+    portable ``-O2``), building it first if needed; (None, the error) when that fails, (None,
+    None) when there is no C compiler."""
+    compiler = find_compiler()
+    if compiler is None:
+        return None, None
+    try:
+        directory = cache_dir()
+    except OSError as exc:
+        return None, f"cache directory unusable: {exc}"
+    error = None
+    with tempfile.TemporaryDirectory() as tmp:
+        source = Path(tmp) / f"{name}.c"
+        source.write_text(code)
+        for attempt in (flags, PORTABLE_FLAGS):
             key = hashlib.sha256("\n".join([code, compiler, *attempt, ca.__version__,
                                             processor()]).encode()).hexdigest()[:20]
             lib = directory / f"{name}_{key}.so"
@@ -223,11 +280,15 @@ def compile_functions(fns: list[ca.Function],
                     error = _build(compiler, attempt, source, lib)
                     if error is not None:
                         break
-                loaded = _load(names, lib)
+                loaded = load(lib)
                 if loaded is not None:
-                    return loaded
-                error = f"{lib} does not load as {', '.join(names)}"
+                    return loaded, None
+                error = f"{lib} does not load as {name}"
                 _discard(lib)
-    warnings.warn(f"compiling {name} failed, using the virtual machine: {error}",
-                  RuntimeWarning, stacklevel=2)
-    return list(fns)
+    return None, error
+
+
+def library_of(fn: ca.Function) -> Path | None:
+    """The cached library that a Function returned by :func:`compile_functions` was loaded
+    from; None for any other Function."""
+    return _LIBRARIES.get(fn)

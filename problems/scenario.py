@@ -63,9 +63,13 @@ class ScenarioProblem(Problem):
     @property
     def batched(self) -> BatchedFunction:
         """:attr:`evaluator` (x → F, G, terms; t_f by the time mode, hull rows appended) mapped
-        over batches: generated C unless the option ``compiled`` is False."""
+        over batches: generated C with the kernels on SIMD lanes
+        (:meth:`~problems.transcription.BezierShooting.lane_evaluator`) unless the option
+        ``compiled`` is False."""
         if self._batched is None:
-            fn = compile_function(self.evaluator) if self.options.compiled else self.evaluator
+            fn = compile_function(self.transcription.lane_evaluator(),
+                                  fallback=self.evaluator) if self.options.compiled \
+                else self.evaluator
             self._batched = BatchedFunction(fn, self.options.threads)
         return self._batched
 

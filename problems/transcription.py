@@ -30,6 +30,7 @@ from problems.statement import Scenario
 from trajopt.bezier import BezierJoints, derivative_basis
 from trajopt.distance import capsule_pairs, segment_box, segment_segment
 from trajopt.kinematics import FreeFloatingModel
+from trajopt.lanes import Mapper, lane_map_or_map, plain_map
 from trajopt.robot import Robot
 from trajopt.rollout import Rollout
 from trajopt.spatial import quat_to_rotation
@@ -62,16 +63,29 @@ class BezierShooting:
                                    tf_bounds=opts.tf_bounds)
         self.rollout_model = Rollout(self.model, opts.degree, opts.steps, opts.threads)
         self.clearance = self._clearance_kernel()
+        self.function, self.evaluator = self._functions(plain_map)
+        self.n_con = int(self.evaluator.numel_out(1))
+
+    def _functions(self, mapped: Mapper) -> tuple[ca.Function, ca.Function]:
+        """:attr:`function` and :attr:`evaluator`, with the kernels mapped by ``mapped``."""
+        name = self.scenario.name
         x, tf = ca.MX.sym("x", self.bezier.n_var), ca.MX.sym("tf")
-        f, g, terms = self.expressions(x, tf)
-        self.function = ca.Function(f"scenario_{scenario.name}", [x, tf], [f, g, terms],
-                                    ["x", "tf"], ["F", "G", "terms"])
+        f, g, terms = self.expressions(x, tf, mapped)
+        function = ca.Function(f"scenario_{name}", [x, tf], [f, g, terms], ["x", "tf"],
+                               ["F", "G", "terms"])
         tf_x = self.bezier.execution_time(x)  # one t_f for the terms and the hull rows
-        f, g, terms = self.function(x, tf_x)
+        f, g, terms = function(x, tf_x)
         hull = self.bezier.hull_conditions(x, tf=tf_x)
-        self.evaluator = ca.Function(f"evaluate_{scenario.name}", [x],
-                                     [f, ca.vertcat(g, hull), terms], ["x"], ["F", "G", "terms"])
-        self.n_con = int(g.numel() + hull.numel())
+        evaluator = ca.Function(f"evaluate_{name}", [x], [f, ca.vertcat(g, hull), terms],
+                                ["x"], ["F", "G", "terms"])
+        return function, evaluator
+
+    def lane_evaluator(self) -> ca.Function:
+        """:attr:`evaluator` with ω_b at the Gauss nodes and the clearances at the check times
+        on eight SIMD lanes (:mod:`trajopt.lanes`): the same expressions, for code generation
+        only (no derivatives, no VM); sin and cos in those kernels within 1 ulp of the C
+        library's."""
+        return self._functions(lane_map_or_map)[1]
 
     def jacobian_function(self) -> ca.Function:
         """x → ∂F/∂x (1, n_var) and ∂G/∂x (n_con, n_var), dense, of :attr:`evaluator` (hull
@@ -113,16 +127,18 @@ class BezierShooting:
                 self.pair_names.append(label + f"{arm_names[second[0]]}{second[1]}")
         return ca.Function("clearance", [theta], [ca.cse(ca.vertcat(*dist))])  # shared terms once
 
-    def expressions(self, x: ca.MX, tf: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
+    def expressions(self, x: ca.MX, tf: ca.MX,
+                    mapped: Mapper = plain_map) -> tuple[ca.MX, ca.MX, ca.MX]:
         """F (the formulation's cost), G (task rows, then clearances; no hull rows) and the
-        terms (in the order of :attr:`term_names`) of x executed in tf seconds."""
+        terms (in the order of :attr:`term_names`) of x executed in tf seconds; ``mapped``
+        maps the ω_b and clearance kernels (:class:`~trajopt.lanes.Mapper`)."""
         opts, sc, bz = self.options, self.scenario, self.bezier
         p = bz.control_points(x)
         check = np.linspace(0.0, 1.0, opts.check_times)[1:]  # θ(0) = θ₀ is not a variable
         gauss = self.rollout_model.gauss
         samples = bz.sample_kernel((gauss, 0), (gauss, 1),
                                    *[(check, 0)] * (self.clearance is not None))(x)
-        att = self.rollout_model.attitude(p, nodes=samples[:2])
+        att = self.rollout_model.attitude(p, nodes=samples[:2], mapped=mapped)
         theta_f, quat_f = p[:, -1], att["quat"][:, -1]
         _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
         terms: dict[str, ca.MX] = {}
@@ -166,7 +182,7 @@ class BezierShooting:
         collision: list[ca.MX] = []
         if self.clearance is not None:
             start = self.clearance(sc.theta0)
-            clear = ca.horzcat(start, self.clearance.map(len(check))(samples[2]))
+            clear = ca.horzcat(start, mapped(self.clearance, len(check))(samples[2]))
             terms["d_min"] = ca.mmin(clear)
             collision.append(ca.vec((opts.d_safe - clear) / CLEARANCE_SCALE))
         nodes, weights = leggauss(opts.degree)

@@ -127,11 +127,11 @@ def test_ipopt_on_planar_reach_reaches_the_grid_optimum():
 
 
 def test_hybrid_success_is_that_of_the_point_it_returns():
-    """Seed 261: the swarm's point succeeds, IPOPT stops at its 3-iteration cap at a better one;
+    """Seed 434: the swarm's point succeeds, IPOPT stops at its 3-iteration cap at a better one;
     the hybrid keeps that point and reports its SPEC §4 success (it reported the cap)."""
     p = problems.get("planar_reach")
     r = Hybrid(pso={"swarm_size": 4, "max_iterations": 3},
-               ipopt={"compiled": False, "max_iterations": 3}).solve(p, seed=261)
+               ipopt={"compiled": False, "max_iterations": 3}).solve(p, seed=434)
     assert r.info["kept"] == "ipopt" and r.info["ipopt"].status == "Maximum_Iterations_Exceeded"
     assert r.success is True and p.metrics(r.x, torques=False)["success"] is True
 

@@ -35,6 +35,7 @@ from trajopt.batch import BatchedFunction
 from trajopt.bezier import bernstein, derivative_basis
 from trajopt.codegen import compile_function
 from trajopt.kinematics import FreeFloatingModel
+from trajopt.lanes import Mapper, plain_map
 from trajopt.spatial import quat_multiply, quat_to_rotation
 from trajopt.trajectory import Trajectory
 
@@ -162,17 +163,19 @@ class Rollout:
         self._compiled: ca.Function | None = None
         self._batched: dict[bool, BatchedFunction] = {}
 
-    def attitude(self, p: ca.MX, nodes: tuple[ca.MX, ca.MX] | None = None) -> dict[str, ca.MX]:
+    def attitude(self, p: ca.MX, nodes: tuple[ca.MX, ca.MX] | None = None,
+                 mapped: Mapper = plain_map) -> dict[str, ca.MX]:
         """MX expressions for control points ``p``: ``quat`` (4 × K) at the samples
         :attr:`tau`, ``omega`` (3 × 3N) at the Gauss nodes, and ``r_g`` (the fixed system CoM
         in Σ_I). ∫₀¹ f dτ ≈ f(quat) @ :attr:`weights` for smooth f of the attitude.
         ``nodes``: θ and dθ/dτ (n × 3N) at :attr:`gauss` if the caller has them (default: from
-        ``p``)."""
+        ``p``). ``mapped(kernel, n)``: the map of ω_b over the nodes (default ``kernel.map(n)``;
+        :func:`~trajopt.lanes.lane_map_or_map` for code generation)."""
         steps = self.steps
         if nodes is None:
             nodes = (ca.mtimes(p, ca.DM(bernstein(self.degree, self.gauss))),
                      ca.mtimes(p, ca.DM(derivative_basis(self.degree, self.gauss, 1))))
-        omega = self.model.base_omega.map(3 * steps)(*nodes)
+        omega = mapped(self.model.base_omega, 3 * steps)(*nodes)
         q0 = ca.DM([1.0, 0.0, 0.0, 0.0])
         ends, inner = magnus_step(steps).mapaccum("magnus", steps)(q0, omega)
         starts = ca.horzcat(q0, ends[:, :-1])

@@ -1,0 +1,156 @@
+"""A mapped SX kernel as C that evaluates eight of its map's iterations at once (SIMD lanes).
+
+``kernel.map(n)`` in generated C calls the kernel's scalar code n times. :func:`lane_map`
+returns a Function with the same inputs and outputs whose generated C runs the kernel's
+instruction list on GCC vector types (``vector_size``, eight doubles) over blocks of eight
+iterations, so one vector instruction does the work of eight scalar ones (the ω_b kernel at the
+rollout's 3N Gauss nodes and the clearances at the check times are ≈ 5/6 of ``evaluate``).
+
+Every operation is the scalar one lane by lane, in the same order, with IEEE rounding (no
+reassociation, no fused multiply-add: build with ``-ffp-contract=off``), except sin and cos: the
+C library has no vector form that gives its own bits, and calling it lane by lane leaves the
+kernel as slow as before (they are 2/3 of the ω_b kernel's time). They are computed by a
+polynomial instead — Cody–Waite reduction by π/2 in three parts and the minimax kernels of
+FreeBSD's ``k_sin.c``/``k_cos.c`` — within 1 ulp of the C library's on |x| ≤ 1e5 (tests check
+it); the bits are then the same on every x86-64 processor and compiler flag set, which the
+library's processor-dependent variants do not promise.
+
+The result is for code generation only: it has no derivatives and cannot be evaluated by
+CasADi's virtual machine (a ``Function.jit`` body with ``jit`` off). :func:`lane_map` returns
+None for a kernel with an operation it does not translate; callers then keep ``kernel.map(n)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import casadi as ca
+
+Mapper = Callable[[ca.Function, int], ca.Function]  # (kernel, n) → its map over n columns
+
+_PRELUDE = r"""
+typedef double tl_vd __attribute__((vector_size(64)));
+typedef long long tl_vi __attribute__((vector_size(64)));
+#ifndef TRAJOPT_LANES
+#define TRAJOPT_LANES
+#define TL_SIGN (((tl_vi){0}) + (-0x7fffffffffffffffLL - 1))
+#define TL_ONE ((tl_vi)(((tl_vd){0}) + 1.0))
+#define TL_SEL(m, a, b) ((tl_vd)(((m) & (tl_vi)(a)) | (~(m) & (tl_vi)(b))))
+#define TL_BOOL(m) ((tl_vd)((m) & TL_ONE))
+#define TL_FABS(x) ((tl_vd)((tl_vi)(x) & ~TL_SIGN))
+#define TL_FMIN(x, y) TL_SEL((x) < (y), x, y)
+#define TL_FMAX(x, y) TL_SEL((x) > (y), x, y)
+#define TL_SQRT(x) ({ tl_vd x_ = (x), r_; int l_; \
+  for (l_ = 0; l_ < 8; ++l_) r_[l_] = sqrt(x_[l_]); r_; })
+/* sin and cos of x: n = rint(2x/pi), r = x - n pi/2 (pi/2 in three parts, the second step with
+   its rounding error carried: FreeBSD e_rem_pio2.c), FreeBSD's k_sin/k_cos on r, the quadrant
+   n mod 4 by swaps and signs. */
+#define TL_SINCOS(x, s_out, c_out) do { \
+  tl_vd x_ = (x), z_ = {0}, fn_, y_, w_, r_, zz_, ww_, p_, s_, c_, h_, u_; tl_vi n_, sw_; \
+  fn_ = (x_ * 6.36619772367581382433e-01 + 6755399441055744.0) - 6755399441055744.0; \
+  y_ = x_ - fn_ * 1.57079632673412561417e+00; \
+  w_ = fn_ * 6.07710050630396597660e-11; \
+  r_ = y_ - w_; \
+  w_ = fn_ * 2.02226624879595063154e-21 - ((y_ - r_) - w_); \
+  r_ = r_ - w_; \
+  zz_ = r_ * r_; ww_ = zz_ * zz_; \
+  p_ = 8.33333333332248946124e-03 + zz_ * (-1.98412698298579493134e-04 \
+       + zz_ * 2.75573137070700676789e-06) + zz_ * ww_ * (-2.50507602534068634195e-08 \
+       + zz_ * 1.58969099521155010221e-10); \
+  s_ = r_ + (zz_ * r_) * (-1.66666666666666324348e-01 + zz_ * p_); \
+  p_ = zz_ * (4.16666666666666019037e-02 + zz_ * (-1.38888888888741095749e-03 \
+       + zz_ * 2.48015872894767294178e-05)) + ww_ * ww_ * (-2.75573143513906633035e-07 \
+       + zz_ * (2.08757232129817482790e-09 + zz_ * -1.13596475577881948265e-11)); \
+  h_ = 0.5 * zz_; u_ = (z_ + 1.0) - h_; \
+  c_ = u_ + ((((z_ + 1.0) - u_) - h_) + zz_ * p_); \
+  n_ = __builtin_convertvector(fn_, tl_vi) & 3; \
+  sw_ = (n_ & 1) != 0; \
+  (s_out) = (tl_vd)((tl_vi)TL_SEL(sw_, c_, s_) ^ (((n_ == 2) | (n_ == 3)) & TL_SIGN)); \
+  (c_out) = (tl_vd)((tl_vi)TL_SEL(sw_, s_, c_) ^ (((n_ == 1) | (n_ == 2)) & TL_SIGN)); \
+} while (0)
+#endif
+"""
+
+_BINARY = {ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
+           ca.OP_DIV: "{0} / {1}", ca.OP_FMIN: "TL_FMIN({0}, {1})",
+           ca.OP_FMAX: "TL_FMAX({0}, {1})", ca.OP_LT: "TL_BOOL({0} < {1})",
+           ca.OP_LE: "TL_BOOL({0} <= {1})", ca.OP_EQ: "TL_BOOL({0} == {1})",
+           ca.OP_NE: "TL_BOOL({0} != {1})",
+           ca.OP_AND: "TL_BOOL(({0} != 0) & ({1} != 0))",
+           ca.OP_OR: "TL_BOOL(({0} != 0) | ({1} != 0))",
+           ca.OP_IF_ELSE_ZERO: "(tl_vd)(({0} != 0) & (tl_vi){1})"}
+_UNARY = {ca.OP_ASSIGN: "{0}", ca.OP_NEG: "-{0}", ca.OP_SQ: "{0} * {0}", ca.OP_TWICE: "{0} + {0}",
+          ca.OP_INV: "1.0 / {0}", ca.OP_SQRT: "TL_SQRT({0})", ca.OP_FABS: "TL_FABS({0})",
+          ca.OP_NOT: "TL_BOOL({0} == 0)"}
+
+
+def lane_body(kernel: ca.Function, n: int) -> str | None:
+    """The C body of ``kernel.map(n)`` on eight lanes (inputs ``i<k>``, outputs ``o<k>``, each
+    the kernel's nonzeros for iteration 0, then 1, ...); None if the kernel is not an SX
+    Function or has an operation without a lane form."""
+    if not kernel.is_a("SXFunction") or n < 1:
+        return None
+    n_in = [kernel.nnz_in(i) for i in range(kernel.n_in())]
+    n_out = [kernel.nnz_out(i) for i in range(kernel.n_out())]
+    lines = []
+    for k in range(kernel.n_instructions()):
+        op, args = kernel.instruction_id(k), kernel.instruction_input(k)
+        out = kernel.instruction_output(k)
+        if op == ca.OP_CONST:
+            value = float(kernel.instruction_constant(k))
+            if not math.isfinite(value):
+                return None
+            lines.append(f"w{out[0]} = z + {value!r};")
+        elif op == ca.OP_INPUT:
+            lines.append(f"for (l = 0; l < 8; ++l) w{out[0]}[l] = i{args[0]}[at[l] * "
+                         f"{n_in[args[0]]} + {args[1]}];")
+        elif op == ca.OP_OUTPUT:
+            lines.append(f"for (l = 0; l < left; ++l) o{out[0]}[(k + l) * {n_out[out[0]]} + "
+                         f"{out[1]}] = w{args[0]}[l];")
+        elif op in (ca.OP_SIN, ca.OP_COS):
+            s, c = ("w" + str(out[0]), "t") if op == ca.OP_SIN else ("t", "w" + str(out[0]))
+            lines.append(f"TL_SINCOS(w{args[0]}, {s}, {c});")
+        elif op in _BINARY and len(args) == 2:
+            lines.append(f"w{out[0]} = {_BINARY[op].format(*[f'w{a}' for a in args])};")
+        elif op in _UNARY and len(args) == 1:
+            lines.append(f"w{out[0]} = {_UNARY[op].format(f'w{args[0]}')};")
+        else:
+            return None
+    work = ", ".join(f"w{i}" for i in range(kernel.sz_w()))
+    return "\n".join([
+        _PRELUDE,
+        f"tl_vd z = {{0}}, t, {work};",
+        "int k, l, left, at[8];",
+        "(void) t;",
+        f"for (k = 0; k < {n}; k += 8) {{",
+        f"left = {n} - k < 8 ? {n} - k : 8;",
+        "for (l = 0; l < 8; ++l) at[l] = k + (l < left ? l : left - 1);",
+        *lines,
+        "}"])
+
+
+def lane_map(kernel: ca.Function, n: int) -> ca.Function | None:
+    """A Function equal to ``kernel.map(n)`` whose generated C evaluates eight iterations at
+    once (see the module docstring); None when :func:`lane_body` has no lane form."""
+    body = lane_body(kernel, n)
+    if body is None:
+        return None
+    mapped = kernel.map(n)
+    return ca.Function.jit(f"lanes{n}_{kernel.name()}", body,
+                           [f"i{i}" for i in range(kernel.n_in())],
+                           [f"o{i}" for i in range(kernel.n_out())],
+                           [mapped.sparsity_in(i) for i in range(kernel.n_in())],
+                           [mapped.sparsity_out(i) for i in range(kernel.n_out())],
+                           {"jit": False})
+
+
+def plain_map(kernel: ca.Function, n: int) -> ca.Function:
+    """``kernel.map(n)``: the Mapper of graphs that are evaluated or differentiated."""
+    return kernel.map(n)
+
+
+def lane_map_or_map(kernel: ca.Function, n: int) -> ca.Function:
+    """:func:`lane_map` where it applies, else ``kernel.map(n)``: the Mapper of graphs that are
+    only compiled."""
+    return lane_map(kernel, n) or kernel.map(n)

@@ -7,22 +7,33 @@ import os
 import casadi as ca
 import numpy as np
 
+from trajopt import pool
+from trajopt.codegen import library_of
+from trajopt.pool import ThreadedBatch
+
 
 class BatchedFunction:
     """``fn`` mapped over batches, bound once per batch size to numpy buffers.
 
     Each argument is passed as an (m, nnz) array whose rows are the column-major nonzeros of one
     input; each result comes back as an (m, nnz) array, a fresh copy. Inputs must be dense.
+    A compiled ``fn`` on several threads runs on the persistent pool of :mod:`trajopt.pool`,
+    any other on CasADi's threaded map.
 
     Args:
         fn: the Function of one sample (compiled or not).
         threads: threads of the map (default: the number of CPUs).
+        use_pool: False for CasADi's threaded map even where the pool could run.
     """
 
-    def __init__(self, fn: ca.Function, threads: int | None = None) -> None:
+    def __init__(self, fn: ca.Function, threads: int | None = None,
+                 use_pool: bool = True) -> None:
         self.fn = fn
         self.threads = threads or os.cpu_count() or 1
         self._bound: dict[int, tuple] = {}
+        library = library_of(fn) if self.threads > 1 and use_pool else None
+        self._pooled = ThreadedBatch(fn, library, self.threads) \
+            if library is not None and pool.available() else None
 
     def _bind(self, m: int) -> tuple:
         if m not in self._bound:
@@ -39,6 +50,8 @@ class BatchedFunction:
 
     def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
         m = inputs[0].shape[0]
+        if m > 1 and self._pooled is not None:
+            return self._pooled(*inputs)
         _, run, args, res = self._bind(m)
         for a, x in zip(args, inputs, strict=True):
             a[:] = np.asarray(x, dtype=float).reshape(-1)

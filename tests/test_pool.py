@@ -1,0 +1,87 @@
+"""The persistent thread pool (trajopt.pool) against one-thread evaluation of the same code."""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from trajopt import pool
+from trajopt.batch import BatchedFunction
+from trajopt.codegen import compile_function, library_of
+
+pytestmark = pytest.mark.skipif(not pool.available(), reason="the pool cannot be built here")
+
+
+def kernel() -> ca.Function:
+    """x (3) → two outputs of different sizes, with a map inside (work arrays in use)."""
+    x = ca.SX.sym("x", 3)
+    inner = ca.Function("pool_inner", [x], [ca.sin(x) * x[0] + ca.cos(x[1] * x[2])])
+    y = ca.MX.sym("y", 3)
+    stacked = inner.map(4)(ca.repmat(y, 1, 4) * ca.repmat(ca.DM([[1, 2, 3, 4]]), 3, 1))
+    return compile_function(ca.Function("pool_probe", [y], [ca.sum2(stacked), ca.vec(stacked)]))
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+@pytest.mark.parametrize("m", [2, 3, 41])
+def test_pooled_batches_equal_one_thread(threads, m, rng):
+    fn = kernel()
+    assert library_of(fn) is not None
+    X = rng.normal(size=(m, 3))
+    pooled = BatchedFunction(fn, threads)
+    assert pooled._pooled is not None
+    for got, want in zip(pooled(X), BatchedFunction(fn, 1)(X), strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
+def _child(queue) -> None:
+    X = np.arange(30.0).reshape(10, 3) / 7
+    queue.put(BatchedFunction(kernel(), 2)(X)[1])
+
+
+def test_a_forked_child_starts_its_own_workers():
+    X = np.arange(30.0).reshape(10, 3) / 7
+    want = BatchedFunction(kernel(), 2)(X)[1]  # the parent's workers exist now
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    child = context.Process(target=_child, args=(queue,))
+    child.start()
+    got = queue.get(timeout=60)
+    child.join(timeout=60)
+    assert child.exitcode == 0
+    np.testing.assert_array_equal(got, want)
+
+
+def test_concurrent_callers_get_their_own_results(rng):
+    fn = kernel()
+    batched = BatchedFunction(fn, 2)
+    inputs = [rng.normal(size=(25, 3)) for _ in range(4)]
+    want = [BatchedFunction(fn, 1)(X)[0] for X in inputs]
+    got: dict[int, list[np.ndarray]] = {}
+
+    def call(i: int) -> None:
+        got[i] = [batched(inputs[i])[0] for _ in range(20)]
+
+    callers = [threading.Thread(target=call, args=(i,)) for i in range(4)]
+    for t in callers:
+        t.start()
+    for t in callers:
+        t.join(timeout=60)
+    for i in range(4):
+        for result in got[i]:
+            np.testing.assert_array_equal(result, want[i])
+
+
+def test_a_failing_point_raises():
+    x = ca.MX.sym("x")
+    check = ca.Function.jit("pool_fails_below_zero", "if (x[0] < 0) return 1; y[0] = x[0];",
+                            ["x"], ["y"], [ca.Sparsity.dense(1, 1)], [ca.Sparsity.dense(1, 1)],
+                            {"jit": False})
+    fn = compile_function(ca.Function("pool_failing", [x], [check(x) * 2]))
+    batched = BatchedFunction(fn, 2)
+    np.testing.assert_array_equal(batched(np.array([[1.0], [2.0], [3.0]]))[0], [[2], [4], [6]])
+    with pytest.raises(RuntimeError, match="failed"):
+        batched(np.array([[1.0], [-2.0], [3.0]]))

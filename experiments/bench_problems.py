@@ -2,15 +2,16 @@
 
 All paths evaluate the same batch of 40 points in one process: the attitude rollout (6th-order
 Magnus, the problem's N steps), the final end-effector poses and the capsule clearances at the
-check times. The compiled (with the default fast flags and with portable ``-O2``) and VM paths are
-``Problem.evaluate``; the baseline is a Python loop over Pinocchio doing the same work with the
-same integrator (twists from its centroidal map, poses from its forward kinematics, clearances from
-coal). Their results are checked equal first. Prints rollouts/s for each (the best of five windows,
-the paths taking turns), the ratio of the compiled path to the loop, then the accuracy of the
-default options on the batch's first points: the final base attitude against a converged reference
-(the same scheme at 400 steps) and an independent solve_ivp replay (Pinocchio's twists, rtol
-1e-12), and the relative error of Φ_int against the 400-step reference. Ends with ``speedup:
-<n>x``.
+check times. The compiled path is ``Problem.evaluate`` (kernels on SIMD lanes, the thread pool,
+the default flags); beside it the same code compiled with portable ``-O2``, the same on CasADi's
+threaded map instead of the pool, the kernels without lanes, and the VM. The baseline is a
+Python loop over Pinocchio doing the same work with the same integrator (twists from its
+centroidal map, poses from its forward kinematics, clearances from coal). Their results are
+checked equal first (to 1e-9). Prints rollouts/s for each (the best of five windows, the paths
+taking turns), the ratio of the compiled path to the loop, then the accuracy of the default
+options on the batch's first points: the final base attitude against a converged reference (the
+same scheme at 400 steps) and an independent solve_ivp replay (Pinocchio's twists, rtol 1e-12),
+and the relative error of Φ_int against the 400-step reference. Ends with ``speedup: <n>x``.
 
     python -m experiments.bench_problems [--batch 40] [--seconds 3]
 """
@@ -113,15 +114,21 @@ def main(argv: list[str] | None = None) -> float:
     if worst > 1e-9:
         raise SystemExit("the compiled evaluation and the Pinocchio loop disagree")
 
-    portable = BatchedFunction(compile_function(fast.evaluator, PORTABLE_FLAGS),
-                               fast.batched.threads)
-    np.testing.assert_allclose(portable(X)[0][:, 0], fast.evaluate(X)[0], rtol=1e-9)
+    threads = fast.batched.threads
+    portable = BatchedFunction(compile_function(fast.transcription.lane_evaluator(),
+                                                PORTABLE_FLAGS), threads)
+    scalar = BatchedFunction(compile_function(fast.evaluator), threads)
+    casadi_map = BatchedFunction(fast.batched.fn, threads, use_pool=False)
+    for other in (portable, scalar, casadi_map):
+        np.testing.assert_allclose(other(X)[0][:, 0], fast.evaluate(X)[0], rtol=1e-9)
     counter = iter(range(10**9))
-    label = f"compiled CasADi, batch of {args.batch}, {fast.batched.threads} threads"
+    label = f"compiled CasADi, batch of {args.batch}, {threads} threads"
     baseline = "Python loop over Pinocchio and coal"
     measured = rates({
         label: (lambda: fast.evaluate(X), args.batch),
         f"the same, compiled with {' '.join(PORTABLE_FLAGS)}": (lambda: portable(X), args.batch),
+        "the same on CasADi's threaded map": (lambda: casadi_map(X), args.batch),
+        "the same, kernels without lanes": (lambda: scalar(X), args.batch),
         f"CasADi virtual machine, batch of {args.batch}": (lambda: vm.evaluate(X), args.batch),
         baseline: (lambda: pinocchio_evaluation(fast, geom, X[next(counter) % args.batch]), 1)},
         args.seconds)

@@ -63,7 +63,7 @@ def vector_flags() -> tuple[str, ...]:
 
 FAST_FLAGS = ("-O3", "-ffinite-math-only", "-fno-signed-zeros", "-fno-math-errno",
               "-fno-semantic-interposition", "-fno-plt", "-ffp-contract=off", *vector_flags())
-PORTABLE_FLAGS = ("-O2",)
+PORTABLE_FLAGS = ("-O2", "-ffp-contract=off")  # fused multiply-adds are gcc's default on aarch64
 DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, built in 2/3 the time
 
 T = TypeVar("T")
@@ -207,14 +207,14 @@ def _load(names: list[str], lib: Path) -> list[ca.Function] | None:
 
 def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS,
                      fallback: ca.Function | None = None) -> ca.Function:
-    """``fn`` as a compiled external Function, or ``fallback`` (default ``fn`` itself) when no
-    compiler is found.
+    """``fn`` as a compiled external Function, or ``fallback`` (default ``fn`` itself, on the
+    VM) when no compiler is found or the build fails.
 
     Compilation happens once per distinct source; later calls load the cached library after
     checking its size and SHA-256 against the record written when it was built. A damaged
     library (cut short, overwritten, foreign) is rebuilt. If the build fails with ``flags`` it
     is retried with the portable ``-O2``; if that fails too (or the cache cannot be written),
-    ``fallback`` is returned (``fn`` runs on the VM), with a warning.
+    ``fallback`` is returned, with a warning.
     """
     return compile_functions([fn], flags, None if fallback is None else [fallback])[0]
 
@@ -228,6 +228,11 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
     and a Hessian) are generated and compiled once: the IPOPT derivatives of ``dual_arm_reach``
     are 3.7 MB of C in one file against 5.0 MB in three.
     """
+    fallen_back = list(fns if fallbacks is None else fallbacks)
+    if find_compiler() is None:  # before generating megabytes of C for nothing
+        warnings.warn("no C compiler found; CasADi functions run on the virtual machine "
+                      "(slower)", RuntimeWarning, stacklevel=2)
+        return fallen_back
     names = [fn.name() for fn in fns]
     name = "_".join(names)
     with tempfile.TemporaryDirectory() as tmp:
@@ -245,13 +250,10 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
     loaded, error = build_library(name, code, flags, load)
     if loaded is not None:
         return loaded
-    if error is None:
-        warnings.warn("no C compiler found; CasADi functions run on the virtual machine "
-                      "(slower)", RuntimeWarning, stacklevel=2)
-    else:
-        warnings.warn(f"compiling {name} failed, using the virtual machine: {error}",
-                      RuntimeWarning, stacklevel=2)
-    return list(fns if fallbacks is None else fallbacks)
+    instead = "the virtual machine" if fallbacks is None else "the fallback"
+    warnings.warn(f"compiling {name} failed, using {instead}: {error}", RuntimeWarning,
+                  stacklevel=2)
+    return fallen_back
 
 
 def build_library(name: str, code: str, flags: tuple[str, ...],

@@ -23,6 +23,7 @@ from problems.problem import NLP, Problem
 from problems.robots import load
 from problems.statement import Scenario
 from problems.transcription import BezierShooting
+from trajopt import codegen
 from trajopt.batch import BatchedFunction
 from trajopt.codegen import DERIVATIVE_FLAGS, compile_function
 from trajopt.dynamics import joint_torques
@@ -67,9 +68,11 @@ class ScenarioProblem(Problem):
         (:meth:`~problems.transcription.BezierShooting.lane_evaluator`) unless the option
         ``compiled`` is False."""
         if self._batched is None:
-            fn = compile_function(self.transcription.lane_evaluator(),
-                                  fallback=self.evaluator) if self.options.compiled \
-                else self.evaluator
+            fn = self.evaluator
+            if self.options.compiled:  # CasADi's kernels if the lanes do not build
+                lanes = compile_function(self.transcription.lane_evaluator(), fallback=fn) \
+                    if codegen.find_compiler() is not None else fn
+                fn = lanes if lanes is not fn else compile_function(fn)
             self._batched = BatchedFunction(fn, self.options.threads)
         return self._batched
 

@@ -8,8 +8,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from trajopt.codegen import compile_function
+import problems
+from trajopt.codegen import compile_function, find_compiler
 from trajopt.lanes import lane_map, lane_map_or_map
+
+needs_compiler = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 
 
 def compiled_pair(kernel: ca.Function, n: int) -> tuple[ca.Function, ca.Function]:
@@ -43,6 +46,7 @@ def every_operation() -> ca.Function:
                         cross * clamp + ca.dot(y, y)])
 
 
+@needs_compiler
 @pytest.mark.parametrize("n", [1, 8, 13])
 def test_lanes_are_the_map_bit_for_bit_without_trigonometry(n, rng):
     kernel = every_operation()
@@ -55,6 +59,7 @@ def test_lanes_are_the_map_bit_for_bit_without_trigonometry(n, rng):
         np.testing.assert_array_equal(got, want)
 
 
+@needs_compiler
 def test_lane_sin_and_cos_are_within_one_ulp_of_the_c_library(rng):
     x = ca.SX.sym("x")
     kernel = ca.Function("sincos", [x], [ca.vertcat(ca.sin(x), ca.cos(x))])
@@ -75,3 +80,11 @@ def test_a_kernel_without_a_lane_form_keeps_casadis_map():
     assert lane_map(ca.Function("mx", [ca.MX.sym("y")], [ca.MX.sym("y") * 0]), 5) is None
     mapped = lane_map_or_map(kernel, 5)
     np.testing.assert_allclose(np.array(mapped(np.ones((2, 5)))), np.e * np.ones((1, 5)))
+
+
+@pytest.mark.parametrize("name", problems.names())
+def test_every_scenarios_kernels_have_a_lane_form(name):
+    """Else evaluate silently keeps CasADi's slower map."""
+    p = problems.get(name, compiled=False)
+    assert lane_map(p.model.base_omega, 3) is not None
+    assert p.clearance is None or lane_map(p.clearance, 3) is not None

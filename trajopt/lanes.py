@@ -10,10 +10,11 @@ Every operation is the scalar one lane by lane, in the same order, with IEEE rou
 reassociation, no fused multiply-add: build with ``-ffp-contract=off``), except sin and cos: the
 C library has no vector form that gives its own bits, and calling it lane by lane leaves the
 kernel as slow as before (they are 2/3 of the ω_b kernel's time). They are computed by a
-polynomial instead — Cody–Waite reduction by π/2 in three parts and the minimax kernels of
-FreeBSD's ``k_sin.c``/``k_cos.c`` — within 1 ulp of the C library's on |x| ≤ 1e5 (tests check
-it); the bits are then the same on every x86-64 processor and compiler flag set, which the
-library's processor-dependent variants do not promise.
+polynomial instead — Cody–Waite reduction by π/2 in three parts (exact products for
+|x| < 2²⁰ π/2 ≈ 1.6e6) and the minimax kernels of FreeBSD's ``k_sin.c``/``k_cos.c`` — within
+1 ulp of glibc's on the 3,213 arguments up to 1e5 of the tests (the kernels see joint angles;
+sin(−0) is +0). Built with ``-ffp-contract=off`` the bits are the same on every processor and
+vector width, which the C library's processor-dependent variants do not promise.
 
 The result is for code generation only: it has no derivatives and cannot be evaluated by
 CasADi's virtual machine (a ``Function.jit`` body with ``jit`` off). :func:`lane_map` returns
@@ -39,16 +40,17 @@ typedef long long tl_vi __attribute__((vector_size(64)));
 #define TL_SEL(m, a, b) ((tl_vd)(((m) & (tl_vi)(a)) | (~(m) & (tl_vi)(b))))
 #define TL_BOOL(m) ((tl_vd)((m) & TL_ONE))
 #define TL_FABS(x) ((tl_vd)((tl_vi)(x) & ~TL_SIGN))
-#define TL_FMIN(x, y) TL_SEL((x) < (y), x, y)
-#define TL_FMAX(x, y) TL_SEL((x) > (y), x, y)
+#define TL_FMIN(x, y) TL_SEL(((x) < (y)) | ((y) != (y)), x, y) /* C's fmin: NaN y gives x */
+#define TL_FMAX(x, y) TL_SEL(((x) > (y)) | ((y) != (y)), x, y)
 #define TL_SQRT(x) ({ tl_vd x_ = (x), r_; int l_; \
   for (l_ = 0; l_ < 8; ++l_) r_[l_] = sqrt(x_[l_]); r_; })
 /* sin and cos of x: n = rint(2x/pi), r = x - n pi/2 (pi/2 in three parts, the second step with
    its rounding error carried: FreeBSD e_rem_pio2.c), FreeBSD's k_sin/k_cos on r, the quadrant
    n mod 4 by swaps and signs. */
 #define TL_SINCOS(x, s_out, c_out) do { \
-  tl_vd x_ = (x), z_ = {0}, fn_, y_, w_, r_, zz_, ww_, p_, s_, c_, h_, u_; tl_vi n_, sw_; \
-  fn_ = (x_ * 6.36619772367581382433e-01 + 6755399441055744.0) - 6755399441055744.0; \
+  tl_vd x_ = (x), z_ = {0}, t_, fn_, y_, w_, r_, zz_, ww_, p_, s_, c_, h_, u_; tl_vi n_, sw_; \
+  t_ = x_ * 6.36619772367581382433e-01 + 6755399441055744.0; \
+  fn_ = t_ - 6755399441055744.0; \
   y_ = x_ - fn_ * 1.57079632673412561417e+00; \
   w_ = fn_ * 6.07710050630396597660e-11; \
   r_ = y_ - w_; \
@@ -64,7 +66,7 @@ typedef long long tl_vi __attribute__((vector_size(64)));
        + zz_ * (2.08757232129817482790e-09 + zz_ * -1.13596475577881948265e-11)); \
   h_ = 0.5 * zz_; u_ = (z_ + 1.0) - h_; \
   c_ = u_ + ((((z_ + 1.0) - u_) - h_) + zz_ * p_); \
-  n_ = __builtin_convertvector(fn_, tl_vi) & 3; \
+  n_ = (tl_vi)t_ & 3; /* n mod 4 in the low mantissa bits of t_, negative n included */ \
   sw_ = (n_ & 1) != 0; \
   (s_out) = (tl_vd)((tl_vi)TL_SEL(sw_, c_, s_) ^ (((n_ == 2) | (n_ == 3)) & TL_SIGN)); \
   (c_out) = (tl_vd)((tl_vi)TL_SEL(sw_, s_, c_) ^ (((n_ == 1) | (n_ == 2)) & TL_SIGN)); \

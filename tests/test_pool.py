@@ -47,10 +47,13 @@ def test_a_forked_child_starts_its_own_workers():
     want = BatchedFunction(kernel(), 2)(X)[1]  # the parent's workers exist now
     context = multiprocessing.get_context("fork")
     queue = context.Queue()
-    child = context.Process(target=_child, args=(queue,))
+    child = context.Process(target=_child, args=(queue,), daemon=True)
     child.start()
-    got = queue.get(timeout=60)
-    child.join(timeout=60)
+    try:
+        got = queue.get(timeout=60)
+        child.join(timeout=60)
+    finally:
+        child.kill()
     assert child.exitcode == 0
     np.testing.assert_array_equal(got, want)
 

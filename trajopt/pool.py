@@ -6,10 +6,11 @@ second processor and its cold caches cost about as much as half the batch. The p
 live as long as the process; after a batch they wait for the next one by spinning for
 :data:`SPIN_US` µs, then sleep on a condition variable. The calling thread takes its share of the
 points too, and the call releases the GIL (ctypes). Each point is evaluated by the same code with
-its own work arrays, so the results do not depend on the number of threads.
+its own work arrays (and its own memory slot, for Functions that keep state), so the results do
+not depend on the number of threads. Batches from several Python threads take turns; a call
+that cannot start another thread runs on those it has.
 
-A forked child has none of its parent's threads: the pool notices the new process id and starts
-its own workers.
+A forked child has none of its parent's threads: it starts its own workers (``pthread_atfork``).
 """
 
 from __future__ import annotations
@@ -27,33 +28,45 @@ SPIN_US = 2000  # how long an idle worker spins before it sleeps, µs
 
 _SOURCE = r"""
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
-#include <stdint.h>
 #include <stdlib.h>
 #include <time.h>
-#include <unistd.h>
 #if defined(__x86_64__) || defined(__i386__)
 #define TP_PAUSE() __builtin_ia32_pause()
+#elif defined(__aarch64__)
+#define TP_PAUSE() __asm__ volatile("yield")
 #else
 #define TP_PAUSE() ((void)0)
 #endif
 
 typedef long long tp_int;
 typedef int (*tp_fn)(const double**, double**, tp_int*, double*, int);
+typedef int (*tp_checkout)(void);
+typedef void (*tp_release)(int);
 
 typedef struct {
-  tp_fn f; int m, chunk, n_in, n_out;
+  tp_fn f; tp_checkout checkout; tp_release release;
+  int m, chunk, helpers, n_in, n_out;
   const double* const* in; const tp_int* nnz_in; double* const* out; const tp_int* nnz_out;
   tp_int sz_arg, sz_res, sz_iw, sz_w;
 } tp_job;
 
 static pthread_mutex_t tp_mu = PTHREAD_MUTEX_INITIALIZER, tp_call = PTHREAD_MUTEX_INITIALIZER;
 static pthread_cond_t tp_cv = PTHREAD_COND_INITIALIZER;
+static pthread_once_t tp_once = PTHREAD_ONCE_INIT;
 static tp_job tp_current;
 static atomic_long tp_generation, tp_next;
 static atomic_int tp_active, tp_failed;
 static int tp_workers, tp_sleepers;
-static pid_t tp_owner;
+static const double tp_spin_us = SPIN;
+
+/* A forked child has only the forking thread: no workers, and locks that no one holds. */
+static void tp_child(void) {
+  pthread_mutex_init(&tp_mu, 0); pthread_mutex_init(&tp_call, 0); pthread_cond_init(&tp_cv, 0);
+  tp_workers = 0; tp_sleepers = 0;
+}
+static void tp_init(void) { pthread_atfork(0, 0, tp_child); }
 
 static double tp_now_us(void) {
   struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -69,6 +82,7 @@ static void tp_work(const tp_job* j) {
   double** res = (double**)(arg + j->sz_arg);
   tp_int* iw = (tp_int*)(res + j->sz_res);
   double* w = (double*)(iw + j->sz_iw);
+  int slot = j->checkout ? j->checkout() : 0;
   for (;;) {
     long lo = atomic_fetch_add(&tp_next, j->chunk);
     if (lo >= j->m) break;
@@ -76,17 +90,20 @@ static void tp_work(const tp_job* j) {
     for (long k = lo; k < hi; ++k) {
       for (int i = 0; i < j->n_in; ++i) arg[i] = j->in[i] + k * j->nnz_in[i];
       for (int i = 0; i < j->n_out; ++i) res[i] = j->out[i] + k * j->nnz_out[i];
-      if (j->f(arg, res, iw, w, 0)) atomic_store(&tp_failed, 1);
+      if (j->f(arg, res, iw, w, slot)) atomic_store(&tp_failed, 1);
     }
   }
+  if (j->release) j->release(slot);
   free(mem);
 }
 
-static const double tp_spin_us = SPIN;
+typedef struct { long index, generation; } tp_start;
 
-/* A worker: `start` is the generation when it was created, before the job it joins. */
+/* Worker `index` (0, 1, ...) joins the jobs that ask for more than `index` helpers, from the
+   first one after `generation` (the count when it was created: it may start running later). */
 static void* tp_worker(void* start) {
-  long seen = (long)(intptr_t)start;
+  long index = ((tp_start*)start)->index, seen = ((tp_start*)start)->generation;
+  free(start);
   for (;;) {
     long g = atomic_load(&tp_generation);
     double since = tp_now_us();
@@ -102,45 +119,48 @@ static void* tp_worker(void* start) {
       TP_PAUSE();
     }
     seen = g;
-    tp_work(&tp_current);
-    atomic_fetch_sub(&tp_active, 1);
+    if (index < tp_current.helpers) {
+      tp_work(&tp_current);
+      atomic_fetch_sub(&tp_active, 1);
+    }
   }
   return 0;
 }
 
 /* Evaluate f at the m points (row k of input i at in[i] + k nnz_in[i], likewise the outputs)
-   on `threads` threads, the caller's included. 0 on success, 1 if a point failed, 2 if a
-   thread could not be started. */
-int tp_run(tp_fn f, int threads, int m, int n_in, const double* const* in, const tp_int* nnz_in,
-           int n_out, double* const* out, const tp_int* nnz_out, tp_int sz_arg, tp_int sz_res,
-           tp_int sz_iw, tp_int sz_w) {
-  if (tp_owner != getpid()) {  /* first call, or a forked child: no workers, fresh locks */
-    tp_owner = getpid(); tp_workers = 0; tp_sleepers = 0;
-    pthread_mutex_init(&tp_mu, 0); pthread_mutex_init(&tp_call, 0); pthread_cond_init(&tp_cv, 0);
-  }
-  pthread_mutex_lock(&tp_call);  /* one batch at a time */
+   on up to `threads` threads, the caller's included (fewer if no more can be started); one
+   batch at a time. 0 on success, 1 if a point failed. */
+int tp_run(tp_fn f, tp_checkout checkout, tp_release release, int threads, int m, int n_in,
+           const double* const* in, const tp_int* nnz_in, int n_out, double* const* out,
+           const tp_int* nnz_out, tp_int sz_arg, tp_int sz_res, tp_int sz_iw, tp_int sz_w) {
+  pthread_once(&tp_once, tp_init);
+  pthread_mutex_lock(&tp_call);
   while (tp_workers < threads - 1) {
     pthread_t t; pthread_attr_t attr;
+    tp_start* start = malloc(sizeof(tp_start));
+    if (!start) break;
+    *start = (tp_start){tp_workers, atomic_load(&tp_generation)};
     pthread_attr_init(&attr);
     pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED);
-    int failed = pthread_create(&t, &attr, tp_worker,
-                                (void*)(intptr_t)atomic_load(&tp_generation));
+    int failed = pthread_create(&t, &attr, tp_worker, start);
     pthread_attr_destroy(&attr);
-    if (failed) { pthread_mutex_unlock(&tp_call); return 2; }
+    if (failed) { free(start); break; }
     ++tp_workers;
   }
-  int parts = tp_workers + 1;
-  tp_current = (tp_job){f, m, (m + parts - 1) / parts, n_in, n_out, in, nnz_in, out, nnz_out,
-                        sz_arg, sz_res, sz_iw, sz_w};
+  int helpers = threads - 1 < tp_workers ? threads - 1 : tp_workers;
+  tp_current = (tp_job){f, checkout, release, m, (m + helpers) / (helpers + 1), helpers, n_in,
+                        n_out, in, nnz_in, out, nnz_out, sz_arg, sz_res, sz_iw, sz_w};
   atomic_store(&tp_next, 0);
   atomic_store(&tp_failed, 0);
-  atomic_store(&tp_active, tp_workers);
+  atomic_store(&tp_active, helpers);
   atomic_fetch_add(&tp_generation, 1);
   pthread_mutex_lock(&tp_mu);
   if (tp_sleepers) pthread_cond_broadcast(&tp_cv);
   pthread_mutex_unlock(&tp_mu);
   tp_work(&tp_current);
-  while (atomic_load(&tp_active) > 0) TP_PAUSE();
+  for (int n = 1; atomic_load(&tp_active) > 0; ++n) {
+    if (n % 1024 == 0) sched_yield(); else TP_PAUSE();
+  }
   int failed = atomic_load(&tp_failed);
   pthread_mutex_unlock(&tp_call);
   return failed;
@@ -148,18 +168,23 @@ int tp_run(tp_fn f, int threads, int m, int n_in, const double* const* in, const
 """
 
 
-
 @functools.cache
 def _pool() -> ctypes.CDLL | None:
     """The pool's library (built once into the kernel cache); None when it cannot be built."""
     code = _SOURCE.replace("SPIN;", f"{float(SPIN_US)!r};", 1)
-    library, _ = build_library("trajopt_pool", code, ("-O2", "-pthread"),
-                               lambda lib: ctypes.CDLL(str(lib)))
+    library, _ = build_library("trajopt_pool", code, ("-O2", "-pthread"), _open)
     if library is not None:
         p, i32, i64 = ctypes.c_void_p, ctypes.c_int, ctypes.c_longlong
-        library.tp_run.argtypes = [p, i32, i32, i32, p, p, i32, p, p, i64, i64, i64, i64]
+        library.tp_run.argtypes = [p, p, p, i32, i32, i32, p, p, i32, p, p, i64, i64, i64, i64]
         library.tp_run.restype = i32
     return library
+
+
+def _open(library: Path) -> ctypes.CDLL | None:
+    try:
+        return ctypes.CDLL(str(library))
+    except OSError:
+        return None
 
 
 class ThreadedBatch:
@@ -176,7 +201,12 @@ class ThreadedBatch:
         if pool is None:
             raise OSError("the thread pool could not be built")
         self._run = pool.tp_run
-        self._fn_ptr = ctypes.cast(ctypes.CDLL(str(library))[fn.name()], ctypes.c_void_p)
+        lib = ctypes.CDLL(str(library))
+        name = fn.name()
+        self._symbols = [ctypes.cast(getattr(lib, s), ctypes.c_void_p) if hasattr(lib, s)
+                         else None for s in (name, f"{name}_checkout", f"{name}_release")]
+        if self._symbols[0] is None:
+            raise OSError(f"{library} has no function {name}")
         self.threads = threads
         self.n_in, self.n_out = fn.n_in(), fn.n_out()
         self.nnz_in = [fn.nnz_in(i) for i in range(self.n_in)]
@@ -192,13 +222,12 @@ class ThreadedBatch:
                for x, n in zip(inputs, self.nnz_in, strict=True)]
         outs = [np.empty((m, n)) for n in self.nnz_out]
         ptr = ctypes.c_void_p
-        status = self._run(self._fn_ptr, self.threads, m, self.n_in,
+        status = self._run(*self._symbols, self.threads, m, self.n_in,
                            (ptr * self.n_in)(*[x.ctypes.data for x in ins]), self._nnz_in,
                            self.n_out, (ptr * self.n_out)(*[r.ctypes.data for r in outs]),
                            self._nnz_out, *self._sizes)
         if status:
-            raise RuntimeError(f"evaluating {self.threads}-threaded batch of {m} points failed "
-                               f"(status {status})")
+            raise RuntimeError(f"evaluating a batch of {m} points failed")
         return outs
 
 

@@ -3,12 +3,14 @@
 CasADi's ``map(m, "thread", k)`` starts k threads at every call. On the 2-CPU machine a batch of
 40 points of ``dual_arm_reach`` then runs barely faster on two threads than on one: waking the
 second processor and its cold caches cost about as much as half the batch. The pool's workers
-live as long as the process; after a batch they wait for the next one by spinning for
-:data:`SPIN_US` µs, then sleep on a condition variable. The calling thread takes its share of the
-points too, and the call releases the GIL (ctypes). Each point is evaluated by the same code with
-its own work arrays (and its own memory slot, for Functions that keep state), so the results do
-not depend on the number of threads. Batches from several Python threads take turns; a call
-that cannot start another thread runs on those it has.
+live as long as the process. After a batch they wait for the next one awake for
+:data:`SPIN_US` µs (spinning for the first 50 µs, then yielding the processor to any other
+thread that wants it, so that processes sharing the machine lose little), then sleep on a
+condition variable. The calling thread takes its share of the points too, and the call releases
+the GIL (ctypes). Each point is evaluated by the same code with its own work arrays (and its own
+memory slot, for Functions that keep state), so the results do not depend on the number of
+threads. Batches from several Python threads take turns; a call that cannot start another
+thread runs on those it has.
 
 A forked child has none of its parent's threads: it starts its own workers (``pthread_atfork``).
 """
@@ -24,7 +26,7 @@ import numpy as np
 
 from trajopt.codegen import build_library
 
-SPIN_US = 2000  # how long an idle worker spins before it sleeps, µs
+SPIN_US = 1000  # how long an idle worker waits awake before it sleeps, µs
 
 _SOURCE = r"""
 #include <pthread.h>
@@ -106,9 +108,9 @@ static void* tp_worker(void* start) {
   free(start);
   for (;;) {
     long g = atomic_load(&tp_generation);
-    double since = tp_now_us();
+    double since = tp_now_us(), waited = 0;
     for (int n = 0; g == seen; g = atomic_load(&tp_generation)) {
-      if (++n % 64 == 0 && tp_now_us() - since > tp_spin_us) {
+      if (++n % 64 == 0 && (waited = tp_now_us() - since) > tp_spin_us) {
         pthread_mutex_lock(&tp_mu);
         ++tp_sleepers;
         while ((g = atomic_load(&tp_generation)) == seen) pthread_cond_wait(&tp_cv, &tp_mu);
@@ -116,7 +118,7 @@ static void* tp_worker(void* start) {
         pthread_mutex_unlock(&tp_mu);
         break;
       }
-      TP_PAUSE();
+      if (waited > 50) sched_yield(); else TP_PAUSE();  /* past 50 µs, give way to others */
     }
     seen = g;
     if (index < tp_current.helpers) {

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -37,9 +38,10 @@ default without one part), the default with the exact Jacobian instead of differ
 without the default guess in its initial swarm."""
 
 
-def run(variant: str, name: str, seed: int, evaluations: int) -> dict:
-    """One run and the SPEC §4 metrics of its returned point."""
-    p = problem_of(name, {})  # built once per process
+def run(variant: str, name: str, seed: int, evaluations: int, threads: int) -> dict:
+    """One run (evaluations on ``threads`` threads) and the SPEC §4 metrics of its returned
+    point."""
+    p = problem_of(name, {}, threads)  # built once per process
     r = ConstrainedPSO(max_evaluations=evaluations, **VARIANTS[variant]).solve(p, seed=seed)
     m = p.metrics(r.x, torques=False)
     return {"variant": variant, "scenario": name, "seed": seed, "success": m["success"],
@@ -93,7 +95,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     for n in names:
         if n not in problems.names():
             parser.error(f"unknown scenario {n!r}; valid: {problems.names()}")
-    jobs = [(v, n, s, args.evaluations) for s in range(args.seeds) for n in names
+    threads = max(1, (os.cpu_count() or 1) // args.jobs)  # as `trajopt run`: no oversubscription
+    jobs = [(v, n, s, args.evaluations, threads) for s in range(args.seeds) for n in names
             for v in variants]  # seed by seed, so that a run cut short has every row
     with ProcessPoolExecutor(args.jobs) as pool:
         runs = gather_rows(pool.map(run, *zip(*jobs, strict=True)),

@@ -25,6 +25,7 @@ the compiled code against the VM.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import platform
@@ -41,23 +42,29 @@ import casadi as ca
 import platformdirs
 
 
-def _cpu_flags() -> set[str]:
-    """The feature flags of this processor (empty when /proc/cpuinfo is not readable)."""
+@functools.cache
+def _cpuinfo() -> dict[str, str]:
+    """The first ``model name`` and ``flags`` lines of /proc/cpuinfo as read, by key (empty
+    when it is not readable)."""
+    found: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as cpuinfo:
             for line in cpuinfo:
-                if line.startswith("flags"):
-                    return set(line.split(":", 1)[1].split())
+                key = line.split(":", 1)[0].strip()
+                if key in ("model name", "flags") and key not in found:
+                    found[key] = line
+                if len(found) == 2:
+                    break
     except OSError:
         pass
-    return set()
+    return found
 
 
 def vector_flags() -> tuple[str, ...]:
     """``-mavx512f`` or ``-mavx2`` when this x86-64 processor has it, else nothing (SSE2)."""
     if platform.machine() not in ("x86_64", "AMD64"):
         return ()
-    flags = _cpu_flags()
+    flags = set(_cpuinfo().get("flags", ":").split(":", 1)[1].split())
     return ("-mavx512f",) if "avx512f" in flags else ("-mavx2",) if "avx2" in flags else ()
 
 
@@ -85,17 +92,7 @@ def find_compiler() -> str | None:
 
 def processor() -> str:
     """A description of this processor for cache keys (model name and feature flags)."""
-    lines = []
-    try:
-        with open("/proc/cpuinfo") as cpuinfo:
-            for line in cpuinfo:
-                if line.startswith(("model name", "flags")) and line not in lines:
-                    lines.append(line)
-                if len(lines) == 2:
-                    break
-    except OSError:
-        pass
-    return platform.machine() + "".join(lines)
+    return platform.machine() + "".join(_cpuinfo().values())
 
 
 def _record(lib: Path) -> Path:

@@ -69,10 +69,10 @@ class ScenarioProblem(Problem):
         ``compiled`` is False."""
         if self._batched is None:
             fn = self.evaluator
-            if self.options.compiled:  # CasADi's kernels if the lanes do not build
-                lanes = compile_function(self.transcription.lane_evaluator(), fallback=fn) \
-                    if codegen.find_compiler() is not None else fn
-                fn = lanes if lanes is not fn else compile_function(fn)
+            if self.options.compiled and codegen.find_compiler() is not None:
+                fn = compile_function(self.transcription.lane_evaluator(), fallback=fn)
+            if self.options.compiled and fn is self.evaluator:  # no compiler, or no lanes:
+                fn = compile_function(fn)  # CasADi's kernels, or the VM with a warning
             self._batched = BatchedFunction(fn, self.options.threads)
         return self._batched
 

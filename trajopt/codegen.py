@@ -25,13 +25,14 @@ the compiled code against the VM.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import os
 import platform
+import secrets
 import shutil
 import subprocess
 import tempfile
+import threading
 import warnings
 import weakref
 from collections.abc import Callable
@@ -41,31 +42,13 @@ from typing import TypeVar
 import casadi as ca
 import platformdirs
 
-
-@functools.cache
-def _cpuinfo() -> dict[str, str]:
-    """The first ``model name`` and ``flags`` lines of /proc/cpuinfo as read, by key (empty
-    when it is not readable)."""
-    found: dict[str, str] = {}
-    try:
-        with open("/proc/cpuinfo") as cpuinfo:
-            for line in cpuinfo:
-                key = line.split(":", 1)[0].strip()
-                if key in ("model name", "flags") and key not in found:
-                    found[key] = line
-                if len(found) == 2:
-                    break
-    except OSError:
-        pass
-    return found
+from trajopt import cpu
 
 
 def vector_flags() -> tuple[str, ...]:
-    """``-mavx512f`` or ``-mavx2`` when this x86-64 processor has it, else nothing (SSE2)."""
-    if platform.machine() not in ("x86_64", "AMD64"):
-        return ()
-    flags = set(_cpuinfo().get("flags", ":").split(":", 1)[1].split())
-    return ("-mavx512f",) if "avx512f" in flags else ("-mavx2",) if "avx2" in flags else ()
+    """``-mavx512f`` or ``-mavx2`` for the vector width of :func:`trajopt.cpu.simd`, else
+    nothing (SSE2)."""
+    return {"avx512": ("-mavx512f",), "avx2": ("-mavx2",), "sse2": ()}[cpu.simd()]
 
 
 FAST_FLAGS = ("-O3", "-ffinite-math-only", "-fno-signed-zeros", "-fno-math-errno",
@@ -92,7 +75,7 @@ def find_compiler() -> str | None:
 
 def processor() -> str:
     """A description of this processor for cache keys (model name and feature flags)."""
-    return platform.machine() + "".join(_cpuinfo().values())
+    return platform.machine() + "".join(cpu.cpuinfo().values())
 
 
 def _record(lib: Path) -> Path:
@@ -146,13 +129,27 @@ def _intact(lib: Path) -> bool:
     return True
 
 
+def _partial(path: Path) -> Path:
+    """A temporary name beside ``path``, unique to this call (builds in several threads or
+    processes never share one); the pid before ``.tmp`` lets :func:`_remove_stale` find it."""
+    return path.with_name(f"{path.stem}.{secrets.token_hex(6)}.{os.getpid()}.tmp")
+
+
+def _unlink(path: Path) -> None:
+    """Remove ``path`` if it exists; a read-only cache has nothing to remove."""
+    try:
+        path.unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
 def _atomic_text(path: Path, text: str) -> None:
-    partial = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    partial = _partial(path)
     try:
         partial.write_text(text + "\n")
         os.replace(partial, path)
     finally:
-        partial.unlink(missing_ok=True)
+        _unlink(partial)
 
 
 def _remove_stale(directory: Path) -> None:
@@ -162,17 +159,14 @@ def _remove_stale(directory: Path) -> None:
             pid = int(path.name.split(".")[-2])
             os.kill(pid, 0)
         except ProcessLookupError:
-            path.unlink(missing_ok=True)
+            _unlink(path)
         except (ValueError, IndexError, PermissionError, OSError):
             continue
 
 
 def _discard(lib: Path) -> None:
     for path in (lib, _record(lib)):
-        try:
-            path.unlink(missing_ok=True)
-        except OSError:
-            pass
+        _unlink(path)
 
 
 def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> str | None:
@@ -180,7 +174,7 @@ def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> st
     error. The record is renamed into place before the library, so a library never has the
     record of another build for long: an interrupted build leaves a mismatch and is rebuilt."""
     _remove_stale(lib.parent)
-    partial = lib.with_name(f"{lib.stem}.{os.getpid()}.tmp")
+    partial = _partial(lib)
     cmd = [compiler, *flags, "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
     try:
         result = subprocess.run(cmd, capture_output=True, text=True)
@@ -191,7 +185,7 @@ def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> st
     except OSError as error:
         return f"{type(error).__name__}: {error}"
     finally:
-        partial.unlink(missing_ok=True)
+        _unlink(partial)
     return None
 
 
@@ -254,10 +248,15 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
 
 
 def build_library(name: str, code: str, flags: tuple[str, ...],
-                  load: Callable[[Path], T | None]) -> tuple[T | None, str | None]:
+                  load: Callable[[Path], T | None],
+                  headers: dict[str, str] | None = None) -> tuple[T | None, str | None]:
     """``load`` of the cached library built from C ``code`` with ``flags`` (retried with the
     portable ``-O2``), building it first if needed; (None, the error) when that fails, (None,
-    None) when there is no C compiler."""
+    None) when there is no C compiler. ``headers`` (file name → text) are written beside the
+    source for its ``#include "..."`` lines, and are part of the cache key.
+
+    Safe to call from several threads: one library is built by one of them at a time (the
+    others then load it), and every temporary file has a name of its own."""
     compiler = find_compiler()
     if compiler is None:
         return None, None
@@ -266,25 +265,40 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
     except OSError as exc:
         return None, f"cache directory unusable: {exc}"
     error = None
+    headers = headers or {}
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / f"{name}.c"
         source.write_text(code)
+        for header, text in headers.items():
+            (Path(tmp) / header).write_text(text)
+        texts = [code, *(f"{header}\n{text}" for header, text in sorted(headers.items()))]
         for attempt in (flags, PORTABLE_FLAGS):
-            key = hashlib.sha256("\n".join([code, compiler, *attempt, ca.__version__,
+            key = hashlib.sha256("\n".join([*texts, compiler, *attempt, ca.__version__,
                                             processor()]).encode()).hexdigest()[:20]
             lib = directory / f"{name}_{key}.so"
-            for _ in range(2):  # a library that is intact but does not load is rebuilt once
-                if not _intact(lib):
+            with _building(lib):
+                for _ in range(2):  # a library that is intact but does not load is rebuilt once
+                    if not _intact(lib):
+                        _discard(lib)
+                        error = _build(compiler, attempt, source, lib)
+                        if error is not None:
+                            break
+                    loaded = load(lib)
+                    if loaded is not None:
+                        return loaded, None
+                    error = f"{lib} does not load as {name}"
                     _discard(lib)
-                    error = _build(compiler, attempt, source, lib)
-                    if error is not None:
-                        break
-                loaded = load(lib)
-                if loaded is not None:
-                    return loaded, None
-                error = f"{lib} does not load as {name}"
-                _discard(lib)
     return None, error
+
+
+_BUILD_LOCKS: dict[Path, threading.Lock] = {}
+_BUILD_LOCKS_LOCK = threading.Lock()
+
+
+def _building(lib: Path) -> threading.Lock:
+    """The lock held while this process checks, builds or loads ``lib``."""
+    with _BUILD_LOCKS_LOCK:
+        return _BUILD_LOCKS.setdefault(lib, threading.Lock())
 
 
 def library_of(fn: ca.Function) -> Path | None:

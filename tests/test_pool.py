@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
+import subprocess
 import threading
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -11,7 +14,7 @@ import pytest
 
 from trajopt import pool
 from trajopt.batch import BatchedFunction
-from trajopt.codegen import compile_function, library_of
+from trajopt.codegen import compile_function, find_compiler, library_of
 
 pytestmark = pytest.mark.skipif(not pool.available(), reason="the pool cannot be built here")
 
@@ -88,3 +91,26 @@ def test_a_failing_point_raises():
     np.testing.assert_array_equal(batched(np.array([[1.0], [2.0], [3.0]]))[0], [[2], [4], [6]])
     with pytest.raises(RuntimeError, match="failed"):
         batched(np.array([[1.0], [-2.0], [3.0]]))
+
+
+def test_the_pool_has_no_data_race_under_thread_sanitizer(tmp_path):
+    """pool.c with a stress driver (four callers, batches of 1–401 points on 1–4 threads),
+    built with ``-Wall -Wextra -Werror -fsanitize=thread``: no race reported, every output
+    right."""
+    compiler = find_compiler()
+    package = Path(pool.__file__).parent
+    probe = subprocess.run([compiler, "-fsanitize=thread", "-x", "c", "-", "-o",
+                            str(tmp_path / "probe")], input="int main(void){return 0;}",
+                           capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip(f"{compiler} cannot build with ThreadSanitizer here")
+    driver = Path(__file__).with_name("c") / "pool_stress.c"
+    binary = tmp_path / "pool_stress"
+    build = subprocess.run([compiler, "-fsanitize=thread", "-O1", "-g", "-pthread", "-Wall",
+                            "-Wextra", "-Werror", f"-I{package}", str(package / "pool.c"),
+                            str(driver), "-o", str(binary)], capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    env = {**os.environ, "TSAN_OPTIONS": "halt_on_error=1 exitcode=66"}
+    run = subprocess.run([str(binary)], capture_output=True, text=True, env=env, timeout=300)
+    assert "ThreadSanitizer" not in run.stderr, run.stderr[-3000:]
+    assert run.returncode == 0 and run.stdout.startswith("0 wrong batches"), run.stdout

@@ -1,4 +1,4 @@
-"""A compiled Function evaluated over a batch by a persistent pool of C threads.
+"""A compiled Function evaluated over a batch by a persistent pool of C threads (``pool.c``).
 
 CasADi's ``map(m, "thread", k)`` starts k threads at every call. On the 2-CPU machine a batch of
 40 points of ``dual_arm_reach`` then runs barely faster on two threads than on one: waking the
@@ -28,153 +28,14 @@ from trajopt.codegen import build_library
 
 SPIN_US = 1000  # how long an idle worker waits awake before it sleeps, µs
 
-_SOURCE = r"""
-#include <pthread.h>
-#include <sched.h>
-#include <stdatomic.h>
-#include <stdlib.h>
-#include <time.h>
-#if defined(__x86_64__) || defined(__i386__)
-#define TP_PAUSE() __builtin_ia32_pause()
-#elif defined(__aarch64__)
-#define TP_PAUSE() __asm__ volatile("yield")
-#else
-#define TP_PAUSE() ((void)0)
-#endif
-
-typedef long long tp_int;
-typedef int (*tp_fn)(const double**, double**, tp_int*, double*, int);
-typedef int (*tp_checkout)(void);
-typedef void (*tp_release)(int);
-
-typedef struct {
-  tp_fn f; tp_checkout checkout; tp_release release;
-  int m, chunk, helpers, n_in, n_out;
-  const double* const* in; const tp_int* nnz_in; double* const* out; const tp_int* nnz_out;
-  tp_int sz_arg, sz_res, sz_iw, sz_w;
-} tp_job;
-
-static pthread_mutex_t tp_mu = PTHREAD_MUTEX_INITIALIZER, tp_call = PTHREAD_MUTEX_INITIALIZER;
-static pthread_cond_t tp_cv = PTHREAD_COND_INITIALIZER;
-static pthread_once_t tp_once = PTHREAD_ONCE_INIT;
-static tp_job tp_current;
-static atomic_long tp_generation, tp_next;
-static atomic_int tp_active, tp_failed;
-static int tp_workers, tp_sleepers;
-static const double tp_spin_us = SPIN;
-
-/* A forked child has only the forking thread: no workers, and locks that no one holds. */
-static void tp_child(void) {
-  pthread_mutex_init(&tp_mu, 0); pthread_mutex_init(&tp_call, 0); pthread_cond_init(&tp_cv, 0);
-  tp_workers = 0; tp_sleepers = 0;
-}
-static void tp_init(void) { pthread_atfork(0, 0, tp_child); }
-
-static double tp_now_us(void) {
-  struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
-}
-
-/* Claim chunks of the current job until none is left. */
-static void tp_work(const tp_job* j) {
-  void* mem = malloc(sizeof(double*) * (j->sz_arg + j->sz_res) + sizeof(tp_int) * j->sz_iw
-                     + sizeof(double) * j->sz_w);
-  if (!mem) { atomic_store(&tp_failed, 1); return; }
-  const double** arg = (const double**)mem;
-  double** res = (double**)(arg + j->sz_arg);
-  tp_int* iw = (tp_int*)(res + j->sz_res);
-  double* w = (double*)(iw + j->sz_iw);
-  int slot = j->checkout ? j->checkout() : 0;
-  for (;;) {
-    long lo = atomic_fetch_add(&tp_next, j->chunk);
-    if (lo >= j->m) break;
-    long hi = lo + j->chunk < j->m ? lo + j->chunk : j->m;
-    for (long k = lo; k < hi; ++k) {
-      for (int i = 0; i < j->n_in; ++i) arg[i] = j->in[i] + k * j->nnz_in[i];
-      for (int i = 0; i < j->n_out; ++i) res[i] = j->out[i] + k * j->nnz_out[i];
-      if (j->f(arg, res, iw, w, slot)) atomic_store(&tp_failed, 1);
-    }
-  }
-  if (j->release) j->release(slot);
-  free(mem);
-}
-
-typedef struct { long index, generation; } tp_start;
-
-/* Worker `index` (0, 1, ...) joins the jobs that ask for more than `index` helpers, from the
-   first one after `generation` (the count when it was created: it may start running later). */
-static void* tp_worker(void* start) {
-  long index = ((tp_start*)start)->index, seen = ((tp_start*)start)->generation;
-  free(start);
-  for (;;) {
-    long g = atomic_load(&tp_generation);
-    double since = tp_now_us(), waited = 0;
-    for (int n = 0; g == seen; g = atomic_load(&tp_generation)) {
-      if (++n % 64 == 0 && (waited = tp_now_us() - since) > tp_spin_us) {
-        pthread_mutex_lock(&tp_mu);
-        ++tp_sleepers;
-        while ((g = atomic_load(&tp_generation)) == seen) pthread_cond_wait(&tp_cv, &tp_mu);
-        --tp_sleepers;
-        pthread_mutex_unlock(&tp_mu);
-        break;
-      }
-      if (waited > 50) sched_yield(); else TP_PAUSE();  /* past 50 µs, give way to others */
-    }
-    seen = g;
-    if (index < tp_current.helpers) {
-      tp_work(&tp_current);
-      atomic_fetch_sub(&tp_active, 1);
-    }
-  }
-  return 0;
-}
-
-/* Evaluate f at the m points (row k of input i at in[i] + k nnz_in[i], likewise the outputs)
-   on up to `threads` threads, the caller's included (fewer if no more can be started); one
-   batch at a time. 0 on success, 1 if a point failed. */
-int tp_run(tp_fn f, tp_checkout checkout, tp_release release, int threads, int m, int n_in,
-           const double* const* in, const tp_int* nnz_in, int n_out, double* const* out,
-           const tp_int* nnz_out, tp_int sz_arg, tp_int sz_res, tp_int sz_iw, tp_int sz_w) {
-  pthread_once(&tp_once, tp_init);
-  pthread_mutex_lock(&tp_call);
-  while (tp_workers < threads - 1) {
-    pthread_t t; pthread_attr_t attr;
-    tp_start* start = malloc(sizeof(tp_start));
-    if (!start) break;
-    *start = (tp_start){tp_workers, atomic_load(&tp_generation)};
-    pthread_attr_init(&attr);
-    pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED);
-    int failed = pthread_create(&t, &attr, tp_worker, start);
-    pthread_attr_destroy(&attr);
-    if (failed) { free(start); break; }
-    ++tp_workers;
-  }
-  int helpers = threads - 1 < tp_workers ? threads - 1 : tp_workers;
-  tp_current = (tp_job){f, checkout, release, m, (m + helpers) / (helpers + 1), helpers, n_in,
-                        n_out, in, nnz_in, out, nnz_out, sz_arg, sz_res, sz_iw, sz_w};
-  atomic_store(&tp_next, 0);
-  atomic_store(&tp_failed, 0);
-  atomic_store(&tp_active, helpers);
-  atomic_fetch_add(&tp_generation, 1);
-  pthread_mutex_lock(&tp_mu);
-  if (tp_sleepers) pthread_cond_broadcast(&tp_cv);
-  pthread_mutex_unlock(&tp_mu);
-  tp_work(&tp_current);
-  for (int n = 1; atomic_load(&tp_active) > 0; ++n) {
-    if (n % 1024 == 0) sched_yield(); else TP_PAUSE();
-  }
-  int failed = atomic_load(&tp_failed);
-  pthread_mutex_unlock(&tp_call);
-  return failed;
-}
-"""
-
 
 @functools.cache
 def _pool() -> ctypes.CDLL | None:
     """The pool's library (built once into the kernel cache); None when it cannot be built."""
-    code = _SOURCE.replace("SPIN;", f"{float(SPIN_US)!r};", 1)
-    library, _ = build_library("trajopt_pool", code, ("-O2", "-pthread"), _open)
+    source = Path(__file__).with_name("pool.c").read_text()
+    header = Path(__file__).with_name("pool.h").read_text()
+    flags = ("-O2", "-pthread", "-Wall", "-Wextra", f"-DTP_SPIN_US={float(SPIN_US)!r}")
+    library, _ = build_library("trajopt_pool", source, flags, _open, {"pool.h": header})
     if library is not None:
         p, i32, i64 = ctypes.c_void_p, ctypes.c_int, ctypes.c_longlong
         library.tp_run.argtypes = [p, p, p, i32, i32, i32, p, p, i32, p, p, i64, i64, i64, i64]

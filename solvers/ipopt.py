@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import threading
 import time
 
 import casadi as ca
@@ -37,6 +38,9 @@ DEFAULTS = {
 }
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
 SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_TURNS = threading.RLock()
+"""Held while an nlpsol is built or solves: IPOPT (its MUMPS) segfaults when two threads solve
+at once, and ``stats()`` reads the last call's memory, so solves in one process take turns."""
 
 
 class Ipopt:
@@ -84,41 +88,46 @@ class Ipopt:
     def _solver(self, problem: Problem) -> tuple:
         """The nlpsol of a problem, built once per problem object."""
         key = id(problem)
-        if key not in self._solvers:
-            nlp = problem.nlp()
-            o = self.options
-            # bound_relax_factor 0: IPOPT's default relaxes bounds by 1e-8, and the final point,
-            # put back on them, then missed squared task rows by up to 1e-5
-            # the adaptive barrier, capped at 1e-3: the monotone one spent ~90 iterations of
-            # dual_arm_reach at μ = 0.1, where ~800 barrier terms outweigh a cost of ~1 (1°)²;
-            # uncapped, the adaptive μ rose to 3 on dual_arm_reactionless (166 iterations, 55
-            # capped). tol 1e-4: dual_arm_reach ends in a flat valley of Φ_int ≈ 0, where the
-            # iteration count at a tighter tol follows round-off (at 1e-5: 71 iterations, and 103
-            # after a rewrite of the kernels that changed only rounding; at 1e-4: 71, Φ_int
-            # 3.4e-6 (1°)² against 1.7e-6)
-            ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
-                     "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
-                     "hessian_approximation": o["hessian"], "bound_relax_factor": 0.0,
-                     "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes"}
-            if o["max_time"] is not None:
-                ipopt["max_wall_time"] = float(o["max_time"])
-            ipopt.update(o["ipopt_options"] or {})
-            # one direction per derivative sweep: each map'd SX kernel then has one forward and
-            # one forward-over-adjoint derivative, where four directions (CasADi's default 64
-            # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
-            oracle = ca.Function("nlp", [nlp.z, ca.MX.sym("p", 0)], [nlp.f, nlp.g],
-                                 ["x", "p"], ["f", "g"], {"max_num_dir": 1})
-            settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
-            solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
-            if o["compiled"]:
-                needed = [(option, name) for option, name in DERIVATIVES
-                          if option != "hess_lag" or o["hessian"] == "exact"]
-                built = compile_functions([solver.get_function(name) for _, name in needed],
-                                          DERIVATIVE_FLAGS)
-                compiled = dict(zip([option for option, _ in needed], built, strict=True))
-                solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})
-            self._solvers[key] = (problem, nlp, solver)
+        with _TURNS:
+            if key not in self._solvers:
+                self._solvers[key] = self._build(problem, key)
         return self._solvers[key][1:]
+
+    def _build(self, problem: Problem, key: int) -> tuple:
+        """(problem, its NLP, the nlpsol): the problem is kept so that its id stays its own."""
+        nlp = problem.nlp()
+        o = self.options
+        # bound_relax_factor 0: IPOPT's default relaxes bounds by 1e-8, and the final point,
+        # put back on them, then missed squared task rows by up to 1e-5
+        # the adaptive barrier, capped at 1e-3: the monotone one spent ~90 iterations of
+        # dual_arm_reach at μ = 0.1, where ~800 barrier terms outweigh a cost of ~1 (1°)²;
+        # uncapped, the adaptive μ rose to 3 on dual_arm_reactionless (166 iterations, 55
+        # capped). tol 1e-4: dual_arm_reach ends in a flat valley of Φ_int ≈ 0, where the
+        # iteration count at a tighter tol follows round-off (at 1e-5: 71 iterations, and 103
+        # after a rewrite of the kernels that changed only rounding; at 1e-4: 71, Φ_int
+        # 3.4e-6 (1°)² against 1.7e-6)
+        ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
+                 "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
+                 "hessian_approximation": o["hessian"], "bound_relax_factor": 0.0,
+                 "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes"}
+        if o["max_time"] is not None:
+            ipopt["max_wall_time"] = float(o["max_time"])
+        ipopt.update(o["ipopt_options"] or {})
+        # one direction per derivative sweep: each map'd SX kernel then has one forward and
+        # one forward-over-adjoint derivative, where four directions (CasADi's default 64
+        # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
+        oracle = ca.Function("nlp", [nlp.z, ca.MX.sym("p", 0)], [nlp.f, nlp.g],
+                             ["x", "p"], ["f", "g"], {"max_num_dir": 1})
+        settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
+        solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
+        if o["compiled"]:
+            needed = [(option, name) for option, name in DERIVATIVES
+                      if option != "hess_lag" or o["hessian"] == "exact"]
+            built = compile_functions([solver.get_function(name) for _, name in needed],
+                                      DERIVATIVE_FLAGS)
+            compiled = dict(zip([option for option, _ in needed], built, strict=True))
+            solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})
+        return problem, nlp, solver
 
     def solve(self, problem: Problem, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:
@@ -162,8 +171,9 @@ class Ipopt:
         tf = problem.execution_time(x0)
         z0 = np.clip(nlp.to_z(x0, tf), nlp.lbz, nlp.ubz)
         t = time.perf_counter()
-        sol = solver(x0=z0, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
-        stats = solver.stats()
+        with _TURNS:
+            sol = solver(x0=z0, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
+            stats = solver.stats()
         trace = stats.get("iterations", {})
         x = np.clip(nlp.from_z(np.array(sol["x"]).ravel()), problem.lower, problem.upper)
         F, G = problem.evaluate(x)

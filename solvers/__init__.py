@@ -4,6 +4,11 @@
 >>> result = solvers.ConstrainedPSO(max_iterations=50).solve(problems.get("planar_reach"), seed=1)
 """
 
+import trajopt  # noqa: F401 (first: it fixes the BLAS kernels before numpy loads)
+
+# isort: split
+
+
 from solvers.hybrid import Hybrid
 from solvers.ipopt import Ipopt
 from solvers.peers import CMAES, DifferentialEvolution, PygmoGACO, PymooPSO, PyswarmsPSO

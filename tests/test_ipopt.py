@@ -127,12 +127,18 @@ def test_ipopt_on_planar_reach_reaches_the_grid_optimum():
 
 
 def test_hybrid_success_is_that_of_the_point_it_returns():
-    """Seed 434: the swarm's point succeeds, IPOPT stops at its 3-iteration cap at a better one;
-    the hybrid keeps that point and reports its SPEC §4 success (it reported the cap)."""
+    """The path built on purpose: the swarm stage returns a successful point (the optimum of a
+    tighter reach, e_p = 0.5 mm, which it is given as its whole swarm and budget); IPOPT from
+    there stops at its 1-iteration cap at a better point. The hybrid keeps that point and reports
+    its SPEC §4 success (it used to report the cap)."""
     p = problems.get("planar_reach")
-    r = Hybrid(pso={"swarm_size": 4, "max_iterations": 3},
-               ipopt={"compiled": False, "max_iterations": 3}).solve(p, seed=434)
-    assert r.info["kept"] == "ipopt" and r.info["ipopt"].status == "Maximum_Iterations_Exceeded"
+    start = Ipopt(compiled=False).solve(problems.get("planar_reach", position_tol=0.5e-3)).x
+    assert p.metrics(start, torques=False)["success"]
+    r = Hybrid(pso={"swarm_size": 2, "initial_swarm": [start, start], "max_evaluations": 2},
+               ipopt={"compiled": False, "max_iterations": 1}).solve(p, seed=0)
+    np.testing.assert_array_equal(r.info["pso"].x, start)
+    assert r.info["ipopt"].status == "Maximum_Iterations_Exceeded"
+    assert r.info["kept"] == "ipopt" and r.f < r.info["pso"].f * (1 - 1e-3)  # not round-off
     assert r.success is True and p.metrics(r.x, torques=False)["success"] is True
 
 

@@ -11,13 +11,14 @@ import pandas as pd
 
 def write_table(table: pd.DataFrame, directory: Path, stem: str, caption: str,
                 floatfmt: str = ".6g", headers: dict[str, str] | None = None,
-                latex: bool = False) -> None:
+                latex: bool = False, shown: pd.DataFrame | None = None) -> None:
     """``table`` as ``<stem>.csv`` (column names as they are) and ``<stem>.md`` (the caption,
     then a Markdown table with ``headers`` renaming the columns); with ``latex`` also
-    ``<stem>.tex`` (a LaTeX table with the caption)."""
+    ``<stem>.tex`` (a LaTeX table with the caption). ``shown`` (default ``table``) is what the
+    Markdown and LaTeX tables show."""
     directory.mkdir(parents=True, exist_ok=True)
     table.to_csv(directory / f"{stem}.csv", index=False)
-    shown = table.rename(columns=headers or {})
+    shown = (table if shown is None else shown).rename(columns=headers or {})
     (directory / f"{stem}.md").write_text(
         caption + "\n\n" + shown.to_markdown(index=False, floatfmt=floatfmt) + "\n")
     if latex:

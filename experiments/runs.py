@@ -33,6 +33,7 @@ import solvers
 from experiments.config import RunSpec
 from problems.analysis import Analysis
 from problems.define import from_table
+from trajopt import blas, cpu
 from trajopt import pinocchio_reference as ref
 from trajopt.trajectory import Trajectory
 
@@ -302,7 +303,7 @@ def versions() -> dict:
             "pinocchio": pinocchio.__version__, "ipopt": ipopt[-1] if ipopt else None,
             "numpy": np.__version__, "scipy": scipy.__version__,
             "platform": platform.platform(), "processor": _cpu(), "cpus": os.cpu_count(),
-            **_commit()}
+            "simd": cpu.simd(), "blas": blas.state(), **_commit()}
 
 
 def _commit() -> dict:

@@ -2,13 +2,14 @@
 
 ``tables/runs.csv`` has one row per run (display units; ``d_min_nodes_m`` is the smallest
 clearance over every rollout node, where ``d_min_m`` is over the collision-check times).
-``tables/summary.{csv,md,tex}`` has, per scenario × solver: runs, failed runs, success rate,
-the objective's median, IQR and best, and the medians of Φ_int (deg²), Φ_f and Φ_max (deg),
-e_p (mm), e_o (deg), d_min (m), t_f (s), evaluations and wall time (s), and the largest distance
-(mm) between the rollout's final end-effector positions and those of the plan replayed by
-Pinocchio (kinematic and dynamic, see :func:`experiments.runs.replay`). Medians are over the
-runs that finished (failed runs are only counted); the objective is Φ_int in deg² or t_f in s,
-as the scenario minimises.
+``tables/summary.{csv,md,tex}`` has, per scenario × solver: runs, failed runs, successes
+and success rate, the objective's median, IQR (and its quartiles) and best, and the medians of
+Φ_int (deg²), Φ_f and Φ_max (deg), e_p (mm), e_o (deg), d_min (m), t_f (s), evaluations and
+wall time (s), and the largest distance (mm) between the rollout's final end-effector
+positions and those of the plan replayed by Pinocchio (kinematic and dynamic, see
+:func:`experiments.runs.replay`). Medians are over the runs that finished (failed runs are
+only counted); the objective is Φ_int in deg² or t_f in s, as the scenario minimises. The
+Markdown and LaTeX tables show success as a count and the objective with its quartiles.
 """
 
 from __future__ import annotations
@@ -77,10 +78,13 @@ def summary_table(table: pd.DataFrame) -> pd.DataFrame:
         objective = done["objective"].astype(float)
         row = {"scenario": scenario, "solver": solver, "runs": len(group),
                "failed": int((group["state"] != "done").sum()),
+               "successes": int(done["success"].sum()),
                "success_rate_pct": 100.0 * done["success"].sum() / len(group),
                "objective_unit": group["objective_unit"].iloc[0],
                "objective_median": objective.median(),
                "objective_iqr": objective.quantile(0.75) - objective.quantile(0.25),
+               "objective_q25": objective.quantile(0.25),
+               "objective_q75": objective.quantile(0.75),
                "objective_best": _best(done)}
         for column in SUMMARY_MEDIANS:
             row[column] = done[column].astype(float).median()
@@ -88,6 +92,20 @@ def summary_table(table: pd.DataFrame) -> pd.DataFrame:
             row[f"replay_{kind}_max_mm"] = done[f"replay_{kind}_ee_mm"].astype(float).max()
         out.append(row)
     return pd.DataFrame(out)
+
+
+def shown_summary(summary: pd.DataFrame) -> pd.DataFrame:
+    """The summary as its Markdown and LaTeX tables show it: success as a count of the runs
+    ("9/10"), the objective's median with its interquartile range ("0.2 [0.1, 0.4]": the 25 %
+    and 75 % quantiles over the finished runs), so that a table says how sure it is."""
+    shown = summary.drop(columns=["successes", "success_rate_pct", "objective_median",
+                                  "objective_iqr"])
+    shown.insert(3, "success", [f"{k}/{n}" for k, n in zip(summary["successes"],
+                                                           summary["runs"], strict=True)])
+    shown.insert(5, "objective", [f"{m:.4g} [{lo:.4g}, {hi:.4g}]" for m, lo, hi in zip(
+        summary["objective_median"], summary["objective_q25"], summary["objective_q75"],
+        strict=True)])
+    return shown.drop(columns=["objective_q25", "objective_q75"])
 
 
 def _best(done: pd.DataFrame) -> float:
@@ -99,6 +117,7 @@ def _best(done: pd.DataFrame) -> float:
 HEADERS = {
     "scenario": "scenario", "solver": "solver", "runs": "runs", "failed": "failed",
     "success_rate_pct": "success (%)", "objective_unit": "objective unit",
+    "success": "success (runs)", "objective": "objective median [IQR]",
     "objective_median": "objective median", "objective_iqr": "objective IQR",
     "objective_best": "objective best (successful)", "phi_int_deg2": "Φ_int (deg²)",
     "phi_f_deg": "Φ_f (deg)", "phi_max_deg": "Φ_max (deg)", "e_p_mm": "e_p (mm)",
@@ -117,12 +136,14 @@ def write_tables(run_dir: Path) -> pd.DataFrame:
     out = run_dir / "tables"
     out.mkdir(exist_ok=True)
     table.to_csv(out / "runs.csv", index=False)
-    caption = (f"{run_dir.name}: per scenario × solver; success per SPEC §4 (share of all runs); "
-               "objective = Φ_int (deg²) or t_f (s); other columns are medians over finished "
+    caption = (f"{run_dir.name}: per scenario × solver; success per SPEC §4 (successful of all "
+               "runs); objective = Φ_int (deg²) or t_f (s), median [25 %, 75 % quantiles] over "
+               "finished runs; other columns are medians over finished "
                "runs; best = lowest objective of a successful run; replay = largest end-effector "
                "difference to the plan replayed by Pinocchio, kinematically (zero momentum) "
                "and through its forward dynamics (open loop).")
-    write_table(summary, out, "summary", caption, ".4g", HEADERS, latex=True)
+    write_table(summary, out, "summary", caption, ".4g", HEADERS, latex=True,
+                shown=shown_summary(summary))
     return summary
 
 

@@ -1,34 +1,35 @@
-"""The committed ``results/paper-quick`` tables reproduce from the config (Build item 4).
+"""The committed ``results/paper-quick`` tables reproduce from the config, bit for bit.
 
 Regenerate them, after a change that moves the numbers, with
 ``rm -rf results/paper-quick && trajopt run paper-quick --out results`` (finished run files
 would otherwise be kept: a sweep resumes).
+
+The slow test runs the experiment as another processor would: OpenBLAS told to choose other
+kernels (``OPENBLAS_CORETYPE=Sandybridge``, which :mod:`trajopt.blas` must override) and the
+generated code built for SSE2 instead of AVX2 or AVX-512 (``TRAJOPT_SIMD=sse2``). Every column
+but the wall time must equal the committed one exactly.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from experiments import cli
-
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "paper-quick" / "tables"
 KEYS = ["scenario", "solver"]
-EXACT = ["runs", "failed", "success_rate_pct", "objective_unit"]
 NOT_COMPARED = ["wall_time_s"]  # machine and load dependent
-RTOL = 1e-3
-# The replays measure round-off (kinematic: ~1e-5 mm) or its exponential growth in an open-loop
-# free-floating system (dynamic), not a result: they reproduce to an absolute tolerance, mm.
-ATOL = {"replay_kinematic_max_mm": 1e-3, "replay_dynamic_max_mm": 1.0}
+ANOTHER_PROCESSOR = {"OPENBLAS_CORETYPE": "Sandybridge", "TRAJOPT_SIMD": "sse2"}
 
 
-def summary_differences(new: pd.DataFrame, old: pd.DataFrame, rtol: float = RTOL) -> list[str]:
-    """Where two ``summary.csv`` tables disagree: rows, counts and success rates must be
-    equal, every other numeric column within ``rtol`` relative (the replays: or within
-    :data:`ATOL`; NaN only against NaN)."""
+def summary_differences(new: pd.DataFrame, old: pd.DataFrame) -> list[str]:
+    """Where two ``summary.csv`` tables disagree: the same rows, and every column but the wall
+    time equal (NaN only against NaN)."""
     if sorted(map(tuple, new[KEYS].values)) != sorted(map(tuple, old[KEYS].values)):
         return [f"rows differ: {sorted(map(tuple, new[KEYS].values))} vs "
                 f"{sorted(map(tuple, old[KEYS].values))}"]
@@ -42,22 +43,18 @@ def summary_differences(new: pd.DataFrame, old: pd.DataFrame, rtol: float = RTOL
             continue
         for key in b.index:
             x, y = a.at[key, column], b.at[key, column]
-            if column in EXACT or isinstance(y, str):
-                same = x == y
-            else:
-                x, y = float(x), float(y)
-                same = (np.isnan(x) and np.isnan(y)) \
-                    or abs(x - y) <= max(rtol * abs(y), ATOL.get(column, 0.0))
+            same = x == y if isinstance(y, str) else \
+                (np.isnan(float(x)) and np.isnan(float(y))) or float(x) == float(y)
             if not same:
                 out.append(f"{key} {column}: {x!r} vs committed {y!r}")
     return out
 
 
-def test_summary_differences_finds_a_changed_median_and_success_rate():
+def test_summary_differences_finds_a_last_bit_and_a_success_rate():
     old = pd.read_csv(COMMITTED / "summary.csv")
     assert summary_differences(old.copy(), old) == []
     new = old.copy()
-    new.loc[0, "phi_int_deg2"] *= 1 + 2 * RTOL
+    new.loc[0, "phi_int_deg2"] = np.nextafter(new.loc[0, "phi_int_deg2"], np.inf)
     new.loc[1, "success_rate_pct"] += 50.0
     new.loc[2, "wall_time_s"] *= 3.0
     found = summary_differences(new, old)
@@ -66,9 +63,12 @@ def test_summary_differences_finds_a_changed_median_and_success_rate():
 
 
 @pytest.mark.slow
-def test_paper_quick_reproduces_the_committed_summary(tmp_path):
-    """A minute or a few on 2 cores (more with an empty compile cache)."""
-    assert cli.main(["run", "paper-quick", "--out", str(tmp_path), "--no-figures",
-                     "--quiet"]) == 0
+def test_paper_quick_reproduces_the_committed_summary_as_another_processor(tmp_path):
+    """A few minutes on 2 cores (more with an empty compile cache: SSE2 kernels are built)."""
+    env = {**os.environ, **ANOTHER_PROCESSOR}
+    run = subprocess.run([sys.executable, "-m", "experiments.cli", "run", "paper-quick",
+                          "--out", str(tmp_path), "--no-figures", "--quiet"], env=env,
+                         capture_output=True, text=True, timeout=3600)
+    assert run.returncode == 0, run.stderr[-3000:]
     new = pd.read_csv(tmp_path / "paper-quick" / "tables" / "summary.csv")
     assert summary_differences(new, pd.read_csv(COMMITTED / "summary.csv")) == []

@@ -225,6 +225,8 @@ class ScenarioProblem(Problem):
 
     def default_guess(self) -> np.ndarray:
         """SPEC §6: θ_f from the fixed-base IK of the goals at :meth:`guess_time`, interior
-        points on the straight line."""
+        points on the straight line; clipped to the box (a θ0 on a joint limit puts the
+        line's first control points a rounding error outside it)."""
         tf = self.guess_time()
-        return self.straight_guess(self.fixed_base_ik(tf)[0], tf)
+        return np.clip(self.straight_guess(self.fixed_base_ik(tf)[0], tf), self.lower,
+                       self.upper)

@@ -29,6 +29,7 @@ from problems.problem import NLP
 from problems.statement import Scenario
 from trajopt.bezier import BezierJoints, derivative_basis
 from trajopt.distance import capsule_pairs, segment_box, segment_segment
+from trajopt.files import identifier
 from trajopt.kinematics import FreeFloatingModel
 from trajopt.lanes import Mapper, lane_map_or_map, plain_map
 from trajopt.robot import Robot
@@ -68,7 +69,7 @@ class BezierShooting:
 
     def _functions(self, mapped: Mapper) -> tuple[ca.Function, ca.Function]:
         """:attr:`function` and :attr:`evaluator`, with the kernels mapped by ``mapped``."""
-        name = self.scenario.name
+        name = identifier(self.scenario.name)
         x, tf = ca.MX.sym("x", self.bezier.n_var), ca.MX.sym("tf")
         f, g, terms = self.expressions(x, tf, mapped)
         function = ca.Function(f"scenario_{name}", [x, tf], [f, g, terms], ["x", "tf"],
@@ -93,7 +94,7 @@ class BezierShooting:
         expressions."""
         x = ca.MX.sym("x", self.bezier.n_var)
         f, g, _ = self.evaluator(x)
-        return ca.Function(f"jacobian_{self.scenario.name}", [x],
+        return ca.Function(f"jacobian_{identifier(self.scenario.name)}", [x],
                            [ca.densify(ca.jacobian(f, x)), ca.densify(ca.jacobian(g, x))],
                            ["x"], ["dF", "dG"])
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
-import secrets
 import shutil
 import subprocess
 import tempfile
@@ -42,7 +41,7 @@ from typing import TypeVar
 import casadi as ca
 import platformdirs
 
-from trajopt import cpu
+from trajopt import cpu, files
 
 
 def vector_flags() -> tuple[str, ...]:
@@ -123,33 +122,10 @@ def _intact(lib: Path) -> bool:
             return record.read_text().strip() == _fingerprint(lib)
         if not _elf_complete(lib):
             return False
-        _atomic_text(record, _fingerprint(lib))
+        files.atomic_text(record, _fingerprint(lib) + "\n")
     except OSError:
         return _elf_complete(lib)  # a read-only cache: trust a complete ELF file
     return True
-
-
-def _partial(path: Path) -> Path:
-    """A temporary name beside ``path``, unique to this call (builds in several threads or
-    processes never share one); the pid before ``.tmp`` lets :func:`_remove_stale` find it."""
-    return path.with_name(f"{path.stem}.{secrets.token_hex(6)}.{os.getpid()}.tmp")
-
-
-def _unlink(path: Path) -> None:
-    """Remove ``path`` if it exists; a read-only cache has nothing to remove."""
-    try:
-        path.unlink(missing_ok=True)
-    except OSError:
-        pass
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    partial = _partial(path)
-    try:
-        partial.write_text(text + "\n")
-        os.replace(partial, path)
-    finally:
-        _unlink(partial)
 
 
 def _remove_stale(directory: Path) -> None:
@@ -159,14 +135,14 @@ def _remove_stale(directory: Path) -> None:
             pid = int(path.name.split(".")[-2])
             os.kill(pid, 0)
         except ProcessLookupError:
-            _unlink(path)
+            files.unlink(path)
         except (ValueError, IndexError, PermissionError, OSError):
             continue
 
 
 def _discard(lib: Path) -> None:
     for path in (lib, _record(lib)):
-        _unlink(path)
+        files.unlink(path)
 
 
 def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> str | None:
@@ -174,18 +150,18 @@ def _build(compiler: str, flags: tuple[str, ...], source: Path, lib: Path) -> st
     error. The record is renamed into place before the library, so a library never has the
     record of another build for long: an interrupted build leaves a mismatch and is rebuilt."""
     _remove_stale(lib.parent)
-    partial = _partial(lib)
+    partial = files.partial(lib)
     cmd = [compiler, *flags, "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
     try:
         result = subprocess.run(cmd, capture_output=True, text=True)
         if result.returncode != 0:
             return result.stderr[-2000:]
-        _atomic_text(_record(lib), _fingerprint(partial))
+        files.atomic_text(_record(lib), _fingerprint(partial) + "\n")
         os.replace(partial, lib)
     except OSError as error:
         return f"{type(error).__name__}: {error}"
     finally:
-        _unlink(partial)
+        files.unlink(partial)
     return None
 
 

@@ -14,7 +14,6 @@ dropped (the planner checks its own capsules).
 from __future__ import annotations
 
 import math
-import os
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from trajopt import files
 from trajopt import urdf as urdf_text
 
 
@@ -97,9 +97,8 @@ def mount_arms(base: Base, mounts: Sequence[Mount], path: str | Path,
         robot.extend(_arm_elements(base.name, mount))
     ET.indent(robot)
     out = Path(path)
-    partial = out.with_name(f"{out.name}.{os.getpid()}.tmp")
-    partial.write_text('<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n")
-    os.replace(partial, out)
+    files.atomic_text(out, '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode")
+                      + "\n")
     return out
 
 

@@ -34,6 +34,7 @@ from numpy.polynomial import polynomial as poly
 from trajopt.batch import BatchedFunction
 from trajopt.bezier import bernstein, derivative_basis
 from trajopt.codegen import compile_function
+from trajopt.files import identifier
 from trajopt.kinematics import FreeFloatingModel
 from trajopt.lanes import Mapper, plain_map
 from trajopt.spatial import quat_multiply, quat_to_rotation
@@ -191,7 +192,8 @@ class Rollout:
         dtheta = ca.mtimes(p, ca.DM(derivative_basis(self.degree, self.tau, 1)))
         omega = self.model.base_omega.map(k)(theta, dtheta)
         base_pos, ee_pos, ee_rot = self.poses.map(k)(theta, a["quat"], ca.repmat(a["r_g"], 1, k))
-        name = f"rollout_{self.model.robot.name}_{self.model.base}_n{self.degree}_N{self.steps}"
+        name = identifier(f"rollout_{self.model.robot.name}_{self.model.base}_n{self.degree}"
+                          f"_N{self.steps}")
         return ca.Function(name, [p], [theta, dtheta, a["quat"], omega, base_pos, ee_pos,
                                        ee_rot], ["P"], list(OUTPUTS))
 

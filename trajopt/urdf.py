@@ -11,6 +11,8 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
+
 INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 LIMITS = ("lower", "upper", "velocity", "effort")
 
@@ -31,6 +33,7 @@ def check(root: ET.Element, path: str | Path) -> None:
     tree ``root`` read from ``path`` (named in the errors)."""
     if root.tag != "robot":
         raise ValueError(f"{path}: the root element is <{root.tag}>, not <robot>")
+    total_mass = 0.0
     for link in root.iter("link"):
         where = f"{path}: link '{link.get('name')}'"
         inertial = link.find("inertial")
@@ -38,14 +41,17 @@ def check(root: ET.Element, path: str | Path) -> None:
             continue
         mass = inertial.find("mass")
         if mass is not None:
-            _numbers(mass, "value", 1, f"{where}: inertial mass", minimum=0.0)
+            total_mass += _numbers(mass, "value", 1, f"{where}: inertial mass", minimum=0.0)[0]
         inertia = inertial.find("inertia")
         if inertia is not None:
-            for name in INERTIA:
-                _numbers(inertia, name, 1, f"{where}: inertia {name}",
-                         minimum=0.0 if name in ("ixx", "iyy", "izz") else -math.inf,
-                         default="0")
+            values = {name: _numbers(inertia, name, 1, f"{where}: inertia {name}",
+                                     minimum=0.0 if name in ("ixx", "iyy", "izz") else -math.inf,
+                                     default="0")[0] for name in INERTIA}
+            _physical_inertia(values, f"{where}: inertia")
         _origin(inertial, f"{where}: inertial origin")
+    if total_mass <= 0.0:
+        raise ValueError(f"{path}: the robot has no mass (every link's inertial mass is 0 or "
+                         f"missing), so its momentum, and the base's motion, are undefined")
     for joint in root.iter("joint"):
         where = f"{path}: joint '{joint.get('name')}'"
         _origin(joint, f"{where}: origin")
@@ -60,6 +66,26 @@ def check(root: ET.Element, path: str | Path) -> None:
                 if limit.get(name) is not None:
                     _numbers(limit, name, 1, f"{where}: limit {name}",
                              minimum=0.0 if name in ("velocity", "effort") else -math.inf)
+
+
+def _physical_inertia(values: dict[str, float], where: str) -> None:
+    """A rotational inertia that a rigid body can have: positive semi-definite, and its
+    principal moments obey the triangle inequalities (each at most the sum of the other two;
+    an all-zero inertia, a point mass, passes). The tolerance, 1e-9 of the trace, lets the
+    rounding of a URDF's printed digits pass."""
+    m = np.array([[values["ixx"], values["ixy"], values["ixz"]],
+                  [values["ixy"], values["iyy"], values["iyz"]],
+                  [values["ixz"], values["iyz"], values["izz"]]])
+    moments = np.linalg.eigvalsh(m)
+    slack = 1e-9 * max(float(np.trace(m)), 0.0)
+    shown = ", ".join(f"{k}={v!r}" for k, v in values.items())
+    if moments[0] < -slack:
+        raise ValueError(f"{where} ({shown}) is not positive semi-definite: its principal "
+                         f"moments are {moments.tolist()!r}")
+    if moments[2] > moments[0] + moments[1] + slack:
+        raise ValueError(f"{where} ({shown}) breaks the triangle inequality: its largest "
+                         f"principal moment {moments[2]!r} exceeds the sum of the other two "
+                         f"{moments[0] + moments[1]!r}")
 
 
 def _origin(element: ET.Element, where: str) -> None:

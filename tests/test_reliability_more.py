@@ -1,0 +1,131 @@
+"""Regressions of the second reliability audit: a read-only cache, builds from two threads,
+names CasADi would refuse, inertias no body has, a massless robot, a guess on a joint limit."""
+
+from __future__ import annotations
+
+import subprocess
+import threading
+from dataclasses import replace
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+from test_reliability import _check, _probe
+
+import problems
+from problems.catalog import SCENARIOS
+from problems.scenario import ScenarioProblem
+from trajopt import codegen
+from trajopt.files import identifier
+from trajopt.robot import Robot
+
+ROBOTS = Path(__file__).resolve().parent.parent / "problems" / "robots"
+
+
+def test_a_read_only_file_system_as_cache_falls_back_to_the_virtual_machine(tmp_path):
+    """The cache directory on a read-only mount (EROFS, which root cannot write either): the
+    kernel runs on the VM with a warning instead of raising from the clean-up."""
+    codegen_dir = tmp_path / "codegen"
+    codegen_dir.mkdir()
+    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs",
+                            str(codegen_dir)], capture_output=True, text=True)
+    if mount.returncode != 0:
+        pytest.skip(f"cannot mount a read-only file system here: {mount.stderr.strip()}")
+    try:
+        warned = _check(_probe(tmp_path), external=False)
+    finally:
+        subprocess.run(["umount", str(codegen_dir)], check=True)
+    assert "virtual machine" in warned
+
+
+def test_one_library_built_from_four_threads_at_once_is_built_once_with_its_flags(
+        tmp_path, monkeypatch):
+    monkeypatch.setenv("TRAJOPT_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("threads_build_probe", [x], [ca.sin(x[0]) * x[1]])
+    built: list[ca.Function] = []
+    with _no_warning():
+        workers = [threading.Thread(target=lambda: built.append(codegen.compile_function(fn)))
+                   for _ in range(4)]
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join()
+    assert len(built) == 4 and all(f.is_a("External") for f in built)
+    libraries = list((tmp_path / "codegen").glob("threads_build_probe_*.so"))
+    assert len(libraries) == 1 and not list((tmp_path / "codegen").glob("*.tmp"))
+    assert {codegen.library_of(f) for f in built} == set(libraries)  # the -O3 one, not -O2
+    assert float(built[0](np.array([0.5, 2.0]))) == pytest.approx(np.sin(0.5) * 2.0, rel=1e-15)
+
+
+class _no_warning:  # noqa: N801 (a context manager used like a function)
+    """Fails if the block warns (a failed build falls back with a warning)."""
+
+    def __enter__(self):
+        import warnings
+        self._catch = warnings.catch_warnings(record=True)
+        self._seen = self._catch.__enter__()
+        warnings.simplefilter("always")
+
+    def __exit__(self, *exc):
+        self._catch.__exit__(*exc)
+        assert not [str(w.message) for w in self._seen]
+
+
+@pytest.mark.parametrize("name", ["my reach", "reach-2", "reach..x", "_x", "2nd", "a__b"])
+def test_any_label_becomes_a_function_name_casadi_accepts(name):
+    fn = ca.Function(identifier(name), [ca.SX.sym("x")], [ca.SX.sym("x") * 0])
+    assert fn.name() == identifier(name)
+    assert identifier(name) != identifier(name + " ")  # distinct labels stay distinct
+
+
+def test_a_scenario_labelled_with_spaces_and_a_robot_file_with_dashes_evaluate(tmp_path):
+    urdf = tmp_path / "my-arm.urdf"
+    urdf.write_text((ROBOTS / "planar2.urdf").read_text())
+    robot = Robot(urdf, ["a_ee"], acc_limit=np.deg2rad(1.0))
+    p = problems.define(robot, np.deg2rad([30.0, 60.0]), np.deg2rad([100.0, -60.0]),
+                        orientation=False, capsule_links=(), name="my reach-2", compiled=False)
+    F, G = p.evaluate((p.lower + p.upper) / 2)
+    assert np.isfinite(F).all() and np.isfinite(G).all()
+
+
+def _planar_urdf(tmp_path: Path, **inertia: str) -> Path:
+    text = (ROBOTS / "planar2.urdf").read_text()
+    import re
+    first = re.search(r"<inertia [^>]*/>", text).group(0)
+    values = dict(re.findall(r'(\w+)="([^"]*)"', first)) | inertia
+    new = "<inertia " + " ".join(f'{k}="{v}"' for k, v in values.items()) + "/>"
+    path = tmp_path / "bad.urdf"
+    path.write_text(text.replace(first, new, 1))
+    return path
+
+
+@pytest.mark.parametrize("inertia, message", [
+    ({"ixx": "1", "iyy": "1", "izz": "1", "ixy": "5"}, "positive semi-definite"),
+    ({"ixx": "1", "iyy": "1", "izz": "3", "ixy": "0", "ixz": "0", "iyz": "0"},
+     "triangle inequality")])
+def test_an_inertia_no_rigid_body_has_is_refused(tmp_path, inertia, message):
+    with pytest.raises(ValueError, match=message):
+        Robot(_planar_urdf(tmp_path, **inertia), ["a_ee"], acc_limit=0.01)
+
+
+def test_a_massless_robot_is_refused(tmp_path):
+    import re
+    text = re.sub(r'<mass value="[^"]*"', '<mass value="0"',
+                  (ROBOTS / "planar2.urdf").read_text())
+    (tmp_path / "massless.urdf").write_text(text)
+    with pytest.raises(ValueError, match="no mass"):
+        Robot(tmp_path / "massless.urdf", ["a_ee"], acc_limit=0.01)
+
+
+def test_a_start_on_a_joint_limit_gives_a_guess_inside_the_box():
+    scenario = SCENARIOS["planar_reach"]
+    robot = problems.get("planar_reach").robot
+    on_limit = np.array(scenario.theta0, dtype=float)
+    on_limit[0] = robot.upper[0]
+    p = ScenarioProblem(replace(scenario, name="planar_on_limit", theta0=on_limit),
+                        compiled=False)
+    guess = p.default_guess()
+    assert np.all(guess >= p.lower) and np.all(guess <= p.upper)
+    assert np.isfinite(p.metrics(guess, torques=False)["objective"])

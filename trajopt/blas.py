@@ -10,9 +10,11 @@ packages ``problems``, ``solvers`` and ``experiments`` do first) calls it, so it
 process of the project — the command line, its workers and Dask tasks — as long as numpy is not
 loaded before; :func:`state` says what was in force, and runs record it.
 
-The generic SSE3 kernels (``Prescott``), which every x86-64 processor runs, made IPOPT and the
-swarm three times slower on ``dual_arm_reach``; a processor without AVX2 keeps its own kernels.
-A value the user has set is kept (some processors need a particular core type).
+It replaces a value of ``OPENBLAS_CORETYPE`` that was set already (which is how another
+processor's choice is simulated, and :func:`state` records it); ``TRAJOPT_BLAS=native`` leaves
+OpenBLAS its own choice. The generic SSE3 kernels (``Prescott``), which every x86-64 processor
+runs, made IPOPT and the swarm three times slower on ``dual_arm_reach``; a processor without
+AVX2 keeps its own kernels.
 """
 
 from __future__ import annotations
@@ -25,15 +27,19 @@ from trajopt import cpu
 CORETYPE = "Haswell"
 """OpenBLAS's AVX2 + FMA kernels, which every x86-64 processor with AVX2 runs."""
 
-_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS")
+_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS", "TRAJOPT_BLAS")
+_REPLACED: dict[str, str] = {}  # values that pin() replaced
 
 
 def pin() -> None:
-    """Set ``OPENBLAS_CORETYPE`` (on a processor with AVX2 and FMA) and
-    ``OPENBLAS_NUM_THREADS`` unless already set, and limit every BLAS loaded already to one
-    thread."""
-    if {"avx2", "fma"} <= cpu.features():
-        os.environ.setdefault("OPENBLAS_CORETYPE", CORETYPE)
+    """Set ``OPENBLAS_CORETYPE`` to :data:`CORETYPE` (on a processor with AVX2 and FMA, unless
+    ``TRAJOPT_BLAS=native``) and ``OPENBLAS_NUM_THREADS`` to 1 unless set, and limit every BLAS
+    loaded already to one thread."""
+    native = os.environ.get("TRAJOPT_BLAS", "").lower() == "native"
+    if not native and {"avx2", "fma"} <= cpu.features():
+        if os.environ.get("OPENBLAS_CORETYPE", CORETYPE) != CORETYPE:
+            _REPLACED.setdefault("OPENBLAS_CORETYPE", os.environ["OPENBLAS_CORETYPE"])
+        os.environ["OPENBLAS_CORETYPE"] = CORETYPE
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if "numpy" in sys.modules:  # its BLAS has chosen its kernels already; its threads can change
         from threadpoolctl import threadpool_limits
@@ -41,9 +47,9 @@ def pin() -> None:
 
 
 def state() -> dict:
-    """What is in force: the two variables and each loaded BLAS with its kernels and threads
-    (``pinned`` is False when a BLAS runs other kernels than the variable asks for, e.g.
-    because numpy was imported before trajopt)."""
+    """What is in force: the variables, the values :func:`pin` replaced, and each loaded BLAS
+    with its kernels and threads (``pinned`` is False when a BLAS runs other kernels than the
+    variable asks for, e.g. because numpy was imported before trajopt)."""
     from threadpoolctl import threadpool_info
     wanted = os.environ.get("OPENBLAS_CORETYPE")
     libraries = [{"library": os.path.basename(i["filepath"]), "version": i.get("version"),
@@ -51,5 +57,5 @@ def state() -> dict:
                  for i in threadpool_info() if i.get("user_api") == "blas"]
     pinned = all(wanted is None or (lib["architecture"] or "").lower() == wanted.lower()
                  for lib in libraries)
-    return {**{v: os.environ.get(v) for v in _VARIABLES}, "libraries": libraries,
-            "pinned": pinned}
+    return {**{v: os.environ.get(v) for v in _VARIABLES}, "replaced": dict(_REPLACED),
+            "libraries": libraries, "pinned": pinned}

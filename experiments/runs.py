@@ -20,6 +20,7 @@ import math
 import os
 import platform
 import socket
+import threading
 import traceback
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -28,7 +29,6 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-import problems
 import solvers
 from experiments.config import RunSpec
 from problems.analysis import Analysis
@@ -43,26 +43,35 @@ DONE_FIELDS = {"result": dict, "metrics": dict, "geometry": dict}
 ARRAYS = ("x", "t", "theta", "control_points", "tf")  # in the NPZ of every finished run
 SPEC_FIELDS = ("scenario", "scenario_options", "solver", "solver_type", "solver_options",
                "seed")
-_problems: dict[str, problems.ScenarioProblem] = {}
-_solvers: dict[str, object] = {}
+_kept: dict[str, object] = {}  # problems and solvers of this process, by key
+_keys: dict[str, threading.Lock] = {}
+_keys_lock = threading.Lock()
+
+
+def _once(key: str, make: Callable[[], object]) -> object:
+    """``make()`` the first time ``key`` is asked for in this process, by one thread (the
+    threads of a Dask worker share it); later calls return that object."""
+    with _keys_lock:
+        lock = _keys.setdefault(key, threading.Lock())
+    with lock:
+        if key not in _kept:
+            _kept[key] = make()
+    return _kept[key]
 
 
 def problem_of(scenario: str, options: dict, threads: int | None = None):
     """The scenario's problem (bundled, or defined by its config table), built once per process
     (compiled kernels load from the cache)."""
     options = {"threads": threads, **options} if threads else dict(options)
-    key = json.dumps([scenario, options], sort_keys=True)
-    if key not in _problems:
-        _problems[key] = from_table(scenario, options)
-    return _problems[key]
+    key = json.dumps(["problem", scenario, options], sort_keys=True)
+    return _once(key, lambda: from_table(scenario, options))
 
 
 def solver_of(spec: RunSpec, problem) -> object:
     """The run's solver, kept per process and problem so IPOPT builds its nlpsol once."""
-    key = json.dumps([spec.solver_type, spec.solver_options, id(problem)], sort_keys=True)
-    if key not in _solvers:
-        _solvers[key] = solvers.make(spec.solver_type, **spec.solver_options)
-    return _solvers[key]
+    key = json.dumps(["solver", spec.solver_type, spec.solver_options, id(problem)],
+                     sort_keys=True)
+    return _once(key, lambda: solvers.make(spec.solver_type, **spec.solver_options))
 
 
 def prepare(scenario: str, options: dict, ipopt: list[dict], jacobian: bool = False,

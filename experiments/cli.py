@@ -151,6 +151,7 @@ def _write_outputs(run_dir: Path, figures: bool) -> None:
 
     summary = write_tables(run_dir)
     print((run_dir / "tables" / "summary.md").read_text())
+    _say_flagged(summary)
     if not figures or summary.empty:
         return
     chosen = fig.choose_runs(run_dir)
@@ -163,9 +164,16 @@ def _write_outputs(run_dir: Path, figures: bool) -> None:
 def _table(args) -> int:
     from experiments.tables import write_tables
 
-    write_tables(args.run_dir)
+    summary = write_tables(args.run_dir)
     print((args.run_dir / "tables" / "summary.md").read_text())
+    _say_flagged(summary)
     return 0
+
+
+def _say_flagged(summary) -> None:
+    """Name on stderr the run files a table left out."""
+    for line in summary.attrs.get("flagged", []):
+        print(f"left out of the table: {line}", file=sys.stderr)
 
 
 def _figures(args) -> int:

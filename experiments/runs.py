@@ -15,6 +15,7 @@ damaged run is done again, and readers name the damaged file.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -187,12 +188,33 @@ def measure(problem, analysis: Analysis) -> dict[str, np.ndarray]:
 
 
 def store(run_dir: Path, record: dict, arrays: dict) -> None:
-    """Write a run's NPZ, then its JSON, each atomically (temporary name, then rename)."""
+    """Write a run's NPZ, then its JSON, each atomically (temporary name, then rename); the
+    JSON is sealed (:func:`seal`) with the SHA-256 of the NPZ's ``x``."""
     runs = run_dir / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     if arrays:
         atomic_write(runs / f"{record['id']}.npz", lambda f: np.savez_compressed(f, **arrays))
-    write_json(runs / f"{record['id']}.json", record)
+    write_json(runs / f"{record['id']}.json",
+               seal(record, x_digest(arrays["x"]) if "x" in arrays else None))
+
+
+def x_digest(x: np.ndarray) -> str:
+    """SHA-256 of a solution's float64 bytes (little-endian), as a run record holds it."""
+    return hashlib.sha256(np.asarray(x, dtype="<f8").tobytes()).hexdigest()
+
+
+def _content_digest(record: dict) -> str:
+    """SHA-256 of a record's canonical JSON (sorted keys, no spaces), ``digest`` left out."""
+    body = {k: v for k, v in record.items() if k != "digest"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":"),
+                                     allow_nan=False).encode()).hexdigest()
+
+
+def seal(record: dict, x_sha256: str | None) -> dict:
+    """The record with ``x_sha256`` (its NPZ's solution; None without arrays) and ``digest``
+    (of its own content), so that a file edited by hand, or arrays swapped, are found."""
+    sealed = {**record, "x_sha256": x_sha256}
+    return {**sealed, "digest": _content_digest(sealed)}
 
 
 def write_json(path: Path, data: dict) -> None:
@@ -222,18 +244,25 @@ def read_record(path: Path) -> dict:
     if record["id"] != path.stem:
         raise ValueError(f"{path}: not a run record: its id {record['id']!r} is not the file's "
                          "name")
+    if "digest" not in record:
+        raise ValueError(f"{path}: an unsealed run record (no digest): made by an older "
+                         "version or by hand; `trajopt run` with its config does the run again")
+    if record["digest"] != _content_digest(record):
+        raise ValueError(f"{path}: edited after the run: its content does not match its digest; "
+                         "`trajopt run` with its config does the run again")
     return record
 
 
-def intact_arrays(path: Path) -> bool:
-    """Whether the NPZ ``path`` opens and every array (``ARRAYS`` among them) reads back."""
+def intact_arrays(path: Path, x_sha256: str | None = None) -> bool:
+    """Whether the NPZ ``path`` opens, every array (``ARRAYS`` among them) reads back and, when
+    given, its ``x`` has the SHA-256 ``x_sha256`` (the record's)."""
     try:
         with np.load(path) as data:
-            for name in data.files:
-                data[name]  # noqa: B018 (reading an array checks the zip's CRC)
-            return set(ARRAYS) <= set(data.files)
+            arrays = {name: data[name] for name in data.files}  # reading checks the zip's CRC
     except Exception:  # noqa: BLE001 (BadZipFile, EOFError, OSError, ValueError, ...)
         return False
+    return set(ARRAYS) <= set(arrays) and (x_sha256 is None or
+                                           x_digest(arrays["x"]) == x_sha256)
 
 
 def finished(run_dir: Path) -> dict[str, dict]:
@@ -245,7 +274,8 @@ def finished(run_dir: Path) -> dict[str, dict]:
             record = read_record(path)
         except ValueError:
             continue
-        if record["state"] == "done" and intact_arrays(path.with_suffix(".npz")):
+        if record["state"] == "done" and intact_arrays(path.with_suffix(".npz"),
+                                                       record.get("x_sha256")):
             out[record["id"]] = record
     return out
 
@@ -262,8 +292,9 @@ def damage(run_dir: Path, run_id: str) -> str | None:
         return str(error)
     if record["state"] != "done":
         return f"{path}: the run failed"
-    if not intact_arrays(path.with_suffix(".npz")):
-        return f"{path.with_suffix('.npz')}: missing, damaged or incomplete arrays"
+    if not intact_arrays(path.with_suffix(".npz"), record.get("x_sha256")):
+        return (f"{path.with_suffix('.npz')}: missing, damaged or incomplete arrays, or a "
+                "solution other than its record's")
     return None
 
 
@@ -285,6 +316,39 @@ def records(run_dir: Path) -> list[dict]:
     """Every run record in ``run_dir`` (done and failed), in file-name order; a ValueError
     naming a damaged or foreign file."""
     return [read_record(p) for p in sorted((Path(run_dir) / "runs").glob("*.json"))]
+
+
+def checked_records(run_dir: Path) -> tuple[list[dict], list[str]]:
+    """The run records of ``run_dir`` that can be trusted, and why each other file was left
+    out: a damaged, edited or unsealed record, a finished run whose arrays are missing or hold
+    another solution, a record of another config than the run directory's (its manifest's
+    digest) or of no run of it (a stray copy: its id is not its own fields' or not among the
+    manifest's ``run_ids``)."""
+    run_dir = Path(run_dir)
+    manifest = read_json(run_dir / "manifest.json") if (run_dir / "manifest.json").is_file() \
+        else {}
+    wanted = set(manifest.get("run_ids", [])) or None
+    kept, flagged = [], []
+    for path in sorted((run_dir / "runs").glob("*.json")):
+        try:
+            record = read_record(path)
+        except ValueError as error:
+            flagged.append(str(error))
+            continue
+        digest = manifest.get("config_digest")
+        own = f"{record['scenario']}__{record['solver']}__seed{record.get('seed')}"
+        if record["id"] != own or (wanted is not None and record["id"] not in wanted):
+            flagged.append(f"{path}: not a run of {run_dir / 'config.toml'}")
+        elif digest and record.get("config_digest") != digest:
+            flagged.append(f"{path}: made for another config (digest "
+                           f"{record.get('config_digest')!r}, the manifest's {digest!r})")
+        elif record["state"] == "done" and not intact_arrays(path.with_suffix(".npz"),
+                                                             record.get("x_sha256")):
+            flagged.append(f"{path.with_suffix('.npz')}: missing, damaged or incomplete "
+                           "arrays, or a solution other than its record's")
+        else:
+            kept.append(record)
+    return kept, flagged
 
 
 def arrays_of(run_dir: Path, run_id: str) -> dict[str, np.ndarray]:

@@ -85,6 +85,7 @@ def open_run_dir(experiment: Experiment, out: Path) -> Path:
         runs.write_json(manifest, {
             "experiment": experiment.name, "description": experiment.description,
             "config_digest": experiment.digest, "runs": len(experiment.runs),
+            "run_ids": [spec.id for spec in experiment.runs],
             "created": runs.now(), "versions": runs.versions(), "sessions": []})
     for stale in [*(run_dir / "runs").glob(".*.tmp"), *run_dir.glob(".*.tmp")]:
         stale.unlink(missing_ok=True)
@@ -192,7 +193,16 @@ def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
     bar = tqdm(total=len(pending), desc=experiment.name, unit="run", disable=not progress,
                dynamic_ncols=True)
 
+    code = {k: session["versions"][k] for k in ("commit", "dirty")}
+    other = sorted({str((r.get("code") or {}).get("commit")) for r in done.values()}
+                   - {str(code["commit"])})
+    if other:
+        tqdm.write(f"note: finished runs in {run_dir} were made by other code (commit "
+                   f"{', '.join(other)}; this is {code['commit']}); they are kept, and the "
+                   "tables mix both: pass another --out to redo them all", file=sys.stderr)
+
     def keep(record: dict, arrays: dict) -> None:
+        record = {**record, "code": code, "config_digest": experiment.digest}
         runs.store(run_dir, record, arrays)
         if record["state"] == "done":
             outcome.done += 1

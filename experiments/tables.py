@@ -41,9 +41,11 @@ SUMMARY_MEDIANS = ["phi_int_deg2", "phi_f_deg", "phi_max_deg", "e_p_mm", "e_o_de
 
 
 def run_table(run_dir: Path) -> pd.DataFrame:
-    """One row per run record (finished or failed), metrics in display units."""
+    """One row per trusted run record (finished or failed; :func:`runs.checked_records`),
+    metrics in display units; ``attrs["flagged"]`` says which files were left out and why."""
     rows = []
-    for record in runs.records(Path(run_dir)):
+    kept, flagged = runs.checked_records(Path(run_dir))
+    for record in kept:
         row = {k: record.get(k) for k in ("id", "scenario", "solver", "solver_type", "seed",
                                           "state")}
         metrics = record.get("metrics") or {}
@@ -66,8 +68,12 @@ def run_table(run_dir: Path) -> pd.DataFrame:
         row["status"] = result.get("status")
         rows.append(row)
     if not rows:
-        raise FileNotFoundError(f"{run_dir}: no run files under {Path(run_dir) / 'runs'}")
-    return pd.DataFrame(rows)
+        why = "".join(f"\n  {line}" for line in flagged)
+        raise FileNotFoundError(f"{run_dir}: no trusted run files under "
+                                f"{Path(run_dir) / 'runs'}{why}")
+    table = pd.DataFrame(rows)
+    table.attrs["flagged"] = flagged
+    return table
 
 
 def summary_table(table: pd.DataFrame) -> pd.DataFrame:
@@ -142,8 +148,17 @@ def write_tables(run_dir: Path) -> pd.DataFrame:
                "runs; best = lowest objective of a successful run; replay = largest end-effector "
                "difference to the plan replayed by Pinocchio, kinematically (zero momentum) "
                "and through its forward dynamics (open loop).")
+    flagged = table.attrs.get("flagged", [])
+    if flagged:
+        caption += f" Left out: {len(flagged)} run file(s), see flagged.txt."
     write_table(summary, out, "summary", caption, ".4g", HEADERS, latex=True,
                 shown=shown_summary(summary))
+    flagged_file = out / "flagged.txt"
+    if flagged:
+        flagged_file.write_text("".join(f"{line}\n" for line in flagged))
+    else:
+        flagged_file.unlink(missing_ok=True)
+    summary.attrs["flagged"] = flagged
     return summary
 
 

@@ -4,6 +4,7 @@ and nothing finished is lost."""
 from __future__ import annotations
 
 import ctypes.util
+import json
 import os
 import shutil
 import signal
@@ -15,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from experiments import runs, sweep
@@ -235,20 +237,67 @@ def test_damaged_run_json_is_named_by_table_and_redone_by_run(copy_dir, damage):
     text = path.read_text()
     path.write_text({"truncated": text[: len(text) // 2], "another shape": "[1, 2, 3]",
                      "another id": text.replace(f'"{RUN}"', '"other"')}[damage])
-    table = trajopt("table", str(copy_dir))
-    assert table.returncode == 2 and str(path) in table.stderr, table.stderr
-    assert "Traceback" not in table.stderr
+    _tabulated_without(copy_dir, path)
     done = rerun(copy_dir, "--no-figures")
     assert done.returncode == 0, done.stderr
     assert "1 run now, 2 finished before" in done.stdout
     assert len(runs.finished(copy_dir)) == 3
 
 
+def _tabulated_without(run_dir: Path, left_out: Path, runs_left: int = 2) -> None:
+    """``trajopt table`` makes the table of the other runs and names ``left_out`` (stderr, the
+    caption and tables/flagged.txt)."""
+    table = trajopt("table", str(run_dir))
+    assert table.returncode == 0, table.stderr
+    assert f"left out of the table: {left_out}" in table.stderr, table.stderr
+    assert "Traceback" not in table.stderr
+    assert str(left_out) in (run_dir / "tables" / "flagged.txt").read_text()
+    assert "Left out: 1 run file(s)" in (run_dir / "tables" / "summary.md").read_text()
+    summary = pd.read_csv(run_dir / "tables" / "summary.csv")
+    assert summary["runs"].sum() == runs_left
+
+
 def test_stray_file_of_another_shape_is_named(copy_dir):
     stray = copy_dir / "runs" / "notes.json"
     stray.write_text('{"comment": "kept here by hand"}')
-    table = trajopt("table", str(copy_dir))
-    assert table.returncode == 2 and str(stray) in table.stderr, table.stderr
+    _tabulated_without(copy_dir, stray, runs_left=3)
+
+
+@pytest.mark.parametrize("edit", ["objective", "success"])
+def test_a_hand_edited_run_file_is_flagged_by_table_and_redone_by_run(copy_dir, edit):
+    path = copy_dir / "runs" / f"{RUN}.json"
+    record = json.loads(path.read_text())
+    if edit == "objective":
+        record["metrics"]["objective"] = 1e-9
+    else:
+        record["metrics"]["e_p"], record["metrics"]["success"] = 0.5, True
+    path.write_text(json.dumps(record, indent=1))
+    _tabulated_without(copy_dir, path)
+    assert RUN not in runs.finished(copy_dir)
+    done = rerun(copy_dir, "--no-figures")
+    assert done.returncode == 0 and "1 run now, 2 finished before" in done.stdout, done.stderr
+    assert runs.finished(copy_dir)[RUN]["metrics"]["objective"] != 1e-9
+
+
+def test_a_stray_copy_of_a_run_file_is_not_counted(copy_dir):
+    """A copy under another run's name (no such run in the config): the table keeps the
+    config's 3 runs and names the copy."""
+    source = copy_dir / "runs" / f"{RUN}.json"
+    record = json.loads(source.read_text())
+    stray = copy_dir / "runs" / "extra__PSO__seed3.json"
+    record["id"] = stray.stem
+    stray.write_text(json.dumps(runs.seal({k: v for k, v in record.items()
+                                           if k not in ("digest", "x_sha256")},
+                                          record["x_sha256"]), indent=1))
+    _tabulated_without(copy_dir, stray, runs_left=3)
+
+
+def test_arrays_of_another_run_are_found(copy_dir):
+    """The NPZ of another run put in a run's place: its x is not the one the record sealed."""
+    other = sorted(p for p in (copy_dir / "runs").glob("*.npz") if p.stem != RUN)[0]
+    shutil.copy(other, copy_dir / "runs" / f"{RUN}.npz")
+    assert RUN not in runs.finished(copy_dir)
+    _tabulated_without(copy_dir, copy_dir / "runs" / f"{RUN}.npz")
 
 
 def test_damaged_manifest_is_named_before_any_work(copy_dir):

@@ -13,6 +13,7 @@ SIGTERM stops the sweep as Ctrl-C does: finished runs are kept and the session i
 
 from __future__ import annotations
 
+import asyncio
 import ctypes
 import fcntl
 import importlib.util
@@ -128,8 +129,10 @@ def locked(run_dir: Path) -> Iterator[None]:
 
 
 def check_scheduler(address: str, timeout: float = 5.0) -> None:
-    """A ValueError naming ``--scheduler`` unless a TCP connection to ``address`` opens
-    (Dask itself retries a dead address for 30 s, then prints a traceback)."""
+    """A ValueError naming ``--scheduler`` unless a Dask scheduler answers at ``address``
+    within ``timeout`` seconds: a TCP connection opens (Dask itself retries a dead address for
+    30 s, then prints a traceback) and the server calls itself a scheduler (another kind of
+    server would leave the sweep waiting without a word)."""
     parts = urlsplit(address if "://" in address else f"tcp://{address}")
     try:
         host, port = parts.hostname, parts.port
@@ -142,6 +145,26 @@ def check_scheduler(address: str, timeout: float = 5.0) -> None:
     except OSError as error:
         raise ValueError(f"--scheduler {address}: no scheduler answers there "
                          f"({error.strerror or error})") from None
+    url = f"{parts.scheme}://{host}:{port}"
+    try:
+        kind = asyncio.run(asyncio.wait_for(_identity(url, timeout), timeout)).get("type")
+    except (OSError, TimeoutError, ValueError, TypeError, AttributeError) as error:
+        kind = f"no Dask answer ({type(error).__name__}{': ' if str(error) else ''}{error})"
+    if kind != "Scheduler":
+        raise ValueError(f"--scheduler {address}: something listens there, but it is not a "
+                         f"Dask scheduler: {kind} within {timeout:g} s")
+
+
+async def _identity(url: str, timeout: float) -> dict:
+    """What a Dask server at ``url`` says it is (``{"type": "Scheduler", ...}``)."""
+    from distributed.comm import connect
+
+    comm = await connect(url, timeout=timeout)
+    try:
+        await comm.write({"op": "identity"})
+        return await comm.read()
+    finally:
+        comm.abort()
 
 
 @contextmanager

@@ -468,3 +468,20 @@ def test_dead_or_malformed_scheduler_is_named_before_any_work(tmp_path, address)
     assert done.returncode == 2, done.stderr
     assert f"--scheduler {address}" in done.stderr.replace("'", "")
     assert "Traceback" not in done.stderr and not (tmp_path / "out").exists()
+
+
+def test_a_listener_that_is_not_dask_is_named_before_any_work(tmp_path):
+    """A TCP server that accepts and never answers (not a Dask scheduler): the probe names it
+    within its timeout, and the sweep starts nothing (it used to wait forever)."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    port = server.getsockname()[1]
+    try:
+        done = trajopt("run", str(write(tmp_path, planar())), "--out", str(tmp_path / "out"),
+                       "--scheduler", f"tcp://127.0.0.1:{port}", "--quiet")
+    finally:
+        server.close()
+    assert done.returncode == 2, done.stderr
+    assert "not a Dask scheduler" in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "out").exists()

@@ -129,3 +129,54 @@ def test_a_start_on_a_joint_limit_gives_a_guess_inside_the_box():
     guess = p.default_guess()
     assert np.all(guess >= p.lower) and np.all(guess <= p.upper)
     assert np.isfinite(p.metrics(guess, torques=False)["objective"])
+
+
+def test_a_long_build_says_what_it_builds_and_about_how_long(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("TRAJOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(codegen, "ANNOUNCE_SECONDS", 0.0)
+    x = ca.SX.sym("x")
+    codegen.compile_function(ca.Function("announce_probe", [x], [ca.cos(x)]))
+    said = capsys.readouterr().err
+    assert "compiling announce_probe" in said and "MB of C at -O3" in said
+    assert str(tmp_path) in said
+    codegen.compile_function(ca.Function("announce_probe", [x], [ca.cos(x)]))
+    assert capsys.readouterr().err == ""  # loaded from the cache: nothing to say
+
+
+def test_a_build_of_minutes_is_announced_in_minutes(tmp_path, capsys):
+    codegen._announce("big_kernel", 10_000_000, codegen.FAST_FLAGS, tmp_path)
+    assert "big_kernel (10.0 MB of C at -O3), about 12 min" in capsys.readouterr().err
+
+
+def test_a_mount_prefix_that_cannot_begin_a_urdf_name_is_named(tmp_path):
+    from trajopt.mount import Base, Mount, mount_arms
+    arm = ROBOTS / "single_arm.urdf"
+    with pytest.raises(ValueError, match=r"Mount prefix '\\x01'"):
+        mount_arms(Base(mass=100.0, inertia=(10.0, 10.0, 10.0)),
+                   [Mount(arm, "\x01", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))], tmp_path / "m.urdf")
+
+
+def test_a_fifo_given_as_a_urdf_is_refused_without_reading_it(tmp_path):
+    import os
+    fifo = tmp_path / "arm.urdf"
+    os.mkfifo(fifo)
+    with pytest.raises(FileNotFoundError, match="not a regular file"):
+        from trajopt import urdf
+        urdf.read(fifo)
+
+
+def test_a_large_batch_is_evaluated_in_pieces_with_the_same_bits(monkeypatch):
+    """Batches above CHUNK points go to C in pieces (Python sees Ctrl-C between them)."""
+    from trajopt import batch
+    monkeypatch.setattr(batch, "CHUNK", 16)
+    p = problems.get("planar_reach", threads=1)
+    X = np.random.default_rng(3).uniform(p.lower, p.upper, size=(50, p.n_var))
+    calls = []
+    bind = batch.BatchedFunction._bind
+    monkeypatch.setattr(batch.BatchedFunction, "_bind",
+                        lambda self, m: calls.append(m) or bind(self, m))
+    F, G = p.evaluate(X)
+    assert calls == [16, 16, 16, 2]
+    for k in (0, 17, 49):
+        F1, G1 = p.evaluate(X[k])
+        assert F1[0] == F[k] and np.array_equal(G1[0], G[k])

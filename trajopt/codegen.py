@@ -30,6 +30,7 @@ import os
 import platform
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import warnings
@@ -256,6 +257,7 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
                 for _ in range(2):  # a library that is intact but does not load is rebuilt once
                     if not _intact(lib):
                         _discard(lib)
+                        _announce(name, len(code), attempt, directory)
                         error = _build(compiler, attempt, source, lib)
                         if error is not None:
                             break
@@ -265,6 +267,24 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
                     error = f"{lib} does not load as {name}"
                     _discard(lib)
     return None, error
+
+
+SECONDS_PER_MB = {"-O3": 75.0, "-O2": 65.0, "-O1": 30.0, "-Og": 20.0}
+"""gcc's time per MB of generated C on one core of an x86-64 server, by optimisation level
+(the rollout and scenario kernels: long straight-line functions)."""
+ANNOUNCE_SECONDS = 5.0  # builds expected to take longer are announced on stderr
+
+
+def _announce(name: str, size: int, flags: tuple[str, ...], directory: Path) -> None:
+    """Say on stderr what is being compiled and about how long it takes, when that is long
+    (a robot of many joints or a fine rollout can take minutes and gigabytes of gcc)."""
+    level = next((f for f in reversed(flags) if f in SECONDS_PER_MB), "-O2")
+    seconds = size / 1e6 * SECONDS_PER_MB[level]
+    if seconds < ANNOUNCE_SECONDS:
+        return
+    about = f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min"
+    print(f"trajopt: compiling {name} ({size / 1e6:.1f} MB of C at {level}), about {about}; "
+          f"once: later runs load it from {directory}", file=sys.stderr, flush=True)
 
 
 _BUILD_LOCKS: dict[Path, threading.Lock] = {}

@@ -14,6 +14,7 @@ dropped (the planner checks its own capsules).
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -84,6 +85,10 @@ def mount_arms(base: Base, mounts: Sequence[Mount], path: str | Path,
     prefixes = [m.prefix for m in mounts]
     if len(set(prefixes)) != len(prefixes) or not all(prefixes):
         raise ValueError(f"Mount prefixes must be distinct and non-empty, got {prefixes}")
+    for prefix in prefixes:  # they begin URDF link and joint names: letters, digits, _ - .
+        if not isinstance(prefix, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.-]*", prefix):
+            raise ValueError(f"Mount prefix {prefix!r}: must be letters, digits, '_', '-' or "
+                             "'.', starting with a letter or '_'")
     robot = ET.Element("robot", name=name)
     link = ET.SubElement(robot, "link", name=base.name)
     inertial = ET.SubElement(link, "inertial")

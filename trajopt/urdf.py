@@ -18,8 +18,11 @@ LIMITS = ("lower", "upper", "velocity", "effort")
 
 
 def read(path: str | Path) -> ET.Element:
-    """The checked XML tree of a URDF file (see :func:`check`)."""
+    """The checked XML tree of a URDF file (see :func:`check`); a FileNotFoundError for a path
+    that is not a regular file (a FIFO or a device would be read forever)."""
     path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"URDF file not found (or not a regular file): {path}")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as error:

@@ -1,0 +1,100 @@
+"""A sweep on a real Dask scheduler and a default, multi-threaded ``dask worker`` (separate
+processes, as users start them): the worker is killed midway and another one started; every run
+is done once and equals the local run bit for bit."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_experiments import ROOT, _wait_for_runs, write
+
+from experiments import config, runs, sweep
+
+pytest.importorskip("distributed")
+DASK = Path(sys.executable).with_name("dask")
+
+CONFIG = """
+name = "threaded"
+seeds = 4
+[scenarios.planar_reach]
+[scenarios.single_arm_reach]
+[solvers.PSO]
+type = "ConstrainedPSO"
+max_iterations = 200
+[solvers.IPOPT]
+type = "Ipopt"
+seeds = [0]
+compiled = false
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([str(DASK), *args], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _stop(process: subprocess.Popen) -> None:
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGKILL)
+    process.wait(timeout=30)
+
+
+def _wait_for_port(port: int, timeout: float = 60) -> None:
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            return
+        except OSError:
+            assert time.monotonic() < end, "the scheduler did not start"
+            time.sleep(0.2)
+
+
+@pytest.mark.skipif(not DASK.exists(), reason="no dask command next to this Python")
+def test_a_default_threaded_worker_killed_midway_loses_and_repeats_no_run(tmp_path):
+    path = write(tmp_path, CONFIG)
+    local = sweep.sweep(config.load(path), tmp_path / "local", jobs=2, progress=False)
+    assert local.done == 10 and not local.failed
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = _start("scheduler", "--host", "127.0.0.1", "--port", str(port),
+                       "--no-dashboard")
+    workers = []
+    try:
+        _wait_for_port(port)
+        workers.append(_start("worker", address, "--no-dashboard"))  # default threads
+        run = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(path),
+                                "--out", str(tmp_path / "dask"), "--scheduler", address,
+                                "--no-figures", "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+        run_dir = tmp_path / "dask" / "threaded"
+        _wait_for_runs(run_dir, 3, run)
+        _stop(workers[0])  # kill -9 mid-sweep
+        workers.append(_start("worker", address, "--no-dashboard"))
+        out, err = run.communicate(timeout=600)
+        assert run.returncode == 0, err[-3000:]
+    finally:
+        for process in [*workers, scheduler]:
+            _stop(process)
+    mine, theirs = runs.finished(local.run_dir), runs.finished(run_dir)
+    assert set(mine) == set(theirs) and len(theirs) == 10
+    assert sorted(p.stem for p in (run_dir / "runs").glob("*.json")) == sorted(mine)
+    for run_id in mine:
+        assert theirs[run_id]["state"] == "done"
+        np.testing.assert_equal(theirs[run_id]["metrics"], mine[run_id]["metrics"])
+        np.testing.assert_array_equal(runs.arrays_of(local.run_dir, run_id)["x"],
+                                      runs.arrays_of(run_dir, run_id)["x"])

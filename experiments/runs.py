@@ -320,10 +320,10 @@ def records(run_dir: Path) -> list[dict]:
 
 def checked_records(run_dir: Path) -> tuple[list[dict], list[str]]:
     """The run records of ``run_dir`` that can be trusted, and why each other file was left
-    out: a damaged, edited or unsealed record, a finished run whose arrays are missing or hold
-    another solution, a record of another config than the run directory's (its manifest's
-    digest) or of no run of it (a stray copy: its id is not its own fields' or not among the
-    manifest's ``run_ids``)."""
+    out: a damaged, edited or unsealed record; a finished run whose arrays are damaged or hold
+    another solution (arrays that were not kept, as in ``results/``, leave the JSON usable); a
+    record of another config than the run directory's (its manifest's digest) or of no run of
+    it (a stray copy: its id is not its own fields' or not among the manifest's ``run_ids``)."""
     run_dir = Path(run_dir)
     manifest = read_json(run_dir / "manifest.json") if (run_dir / "manifest.json").is_file() \
         else {}
@@ -342,10 +342,10 @@ def checked_records(run_dir: Path) -> tuple[list[dict], list[str]]:
         elif digest and record.get("config_digest") != digest:
             flagged.append(f"{path}: made for another config (digest "
                            f"{record.get('config_digest')!r}, the manifest's {digest!r})")
-        elif record["state"] == "done" and not intact_arrays(path.with_suffix(".npz"),
-                                                             record.get("x_sha256")):
-            flagged.append(f"{path.with_suffix('.npz')}: missing, damaged or incomplete "
-                           "arrays, or a solution other than its record's")
+        elif record["state"] == "done" and path.with_suffix(".npz").exists() and \
+                not intact_arrays(path.with_suffix(".npz"), record.get("x_sha256")):
+            flagged.append(f"{path.with_suffix('.npz')}: damaged or incomplete arrays, or a "
+                           "solution other than its record's")
         else:
             kept.append(record)
     return kept, flagged

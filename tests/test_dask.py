@@ -42,9 +42,14 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _start(*args: str) -> subprocess.Popen:
-    return subprocess.Popen([str(DASK), *args], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+def _start(log: Path, *args: str) -> subprocess.Popen:
+    with open(log, "w") as stderr:
+        return subprocess.Popen([str(DASK), *args], cwd=ROOT, stdout=subprocess.DEVNULL,
+                                stderr=stderr, start_new_session=True)
+
+
+CRASHES = ("Segmentation", "signal 11", "SIGSEGV", "double free", "corrupted", "core dumped",
+           "died", "restarting", "Restarting")
 
 
 def _stop(process: subprocess.Popen) -> None:
@@ -71,12 +76,13 @@ def test_a_default_threaded_worker_killed_midway_loses_and_repeats_no_run(tmp_pa
     assert local.done == 10 and not local.failed
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    scheduler = _start("scheduler", "--host", "127.0.0.1", "--port", str(port),
-                       "--no-dashboard")
+    scheduler = _start(tmp_path / "scheduler.log", "scheduler", "--host", "127.0.0.1",
+                       "--port", str(port), "--no-dashboard")
     workers = []
     try:
         _wait_for_port(port)
-        workers.append(_start("worker", address, "--no-dashboard"))  # default threads
+        logs = [tmp_path / "worker0.log", tmp_path / "worker1.log"]
+        workers.append(_start(logs[0], "worker", address, "--no-dashboard"))  # default threads
         run = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", str(path),
                                 "--out", str(tmp_path / "dask"), "--scheduler", address,
                                 "--no-figures", "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
@@ -84,12 +90,17 @@ def test_a_default_threaded_worker_killed_midway_loses_and_repeats_no_run(tmp_pa
         run_dir = tmp_path / "dask" / "threaded"
         _wait_for_runs(run_dir, 3, run)
         _stop(workers[0])  # kill -9 mid-sweep
-        workers.append(_start("worker", address, "--no-dashboard"))
+        workers.append(_start(logs[1], "worker", address, "--no-dashboard"))
         out, err = run.communicate(timeout=600)
         assert run.returncode == 0, err[-3000:]
     finally:
         for process in [*workers, scheduler]:
             _stop(process)
+    for log in logs:  # no worker process crashed (a nanny restarts it, and the run is retried)
+        crashed = [line for line in log.read_text().splitlines()
+                   if any(word in line for word in CRASHES)]
+        assert not crashed, crashed
+    assert "failed" not in err
     mine, theirs = runs.finished(local.run_dir), runs.finished(run_dir)
     assert set(mine) == set(theirs) and len(theirs) == 10
     assert sorted(p.stem for p in (run_dir / "runs").glob("*.json")) == sorted(mine)

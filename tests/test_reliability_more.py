@@ -180,3 +180,29 @@ def test_a_large_batch_is_evaluated_in_pieces_with_the_same_bits(monkeypatch):
     for k in (0, 17, 49):
         F1, G1 = p.evaluate(X[k])
         assert F1[0] == F[k] and np.array_equal(G1[0], G[k])
+
+
+def test_mount_arms_from_four_threads_to_one_file_never_fails(tmp_path):
+    """Bundled robots are mounted into the cache; threads loading one at once used to share a
+    temporary file name."""
+    from trajopt.mount import Base, Mount, mount_arms
+    arm, out = ROBOTS / "single_arm.urdf", tmp_path / "pair.urdf"
+    mounts = [Mount(arm, "a_", (0.5, 0.3, 0.0), (0.0, 0.0, 0.0)),
+              Mount(arm, "b_", (0.5, -0.3, 0.0), (0.0, 0.0, 0.0))]
+    errors: list[BaseException] = []
+
+    def mount() -> None:
+        try:
+            for _ in range(20):
+                mount_arms(Base(mass=100.0, inertia=(10.0, 10.0, 10.0)), mounts, out)
+        except BaseException as error:  # noqa: BLE001 (reported below)
+            errors.append(error)
+
+    workers = [threading.Thread(target=mount) for _ in range(4)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    assert not errors, errors
+    assert Robot(out, ["a_a_ee", "b_a_ee"], acc_limit=0.01).n_joints == 14
+    assert not list(tmp_path.glob("*.tmp"))

@@ -375,7 +375,7 @@ def versions() -> dict:
     return {"python": platform.python_version(), "casadi": casadi.__version__,
             "pinocchio": pinocchio.__version__, "ipopt": ipopt[-1] if ipopt else None,
             "numpy": np.__version__, "scipy": scipy.__version__,
-            "platform": platform.platform(), "processor": _cpu(), "cpus": os.cpu_count(),
+            "platform": platform.platform(), "processor": cpu.model(), "cpus": os.cpu_count(),
             "simd": cpu.simd(), "blas": blas.state(), **_commit()}
 
 
@@ -396,17 +396,6 @@ def _commit() -> dict:
     # dirty: the code that runs differs from the commit (results being rewritten do not count)
     status = git("status", "--porcelain", "--untracked-files=no", "--", *SOURCES)
     return {"commit": commit, "dirty": bool(status) if status is not None else None}
-
-
-def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 
 
 def atomic_write(path: Path, write: Callable) -> None:

@@ -30,6 +30,12 @@ def cpuinfo() -> dict[str, str]:
     return found
 
 
+def model() -> str:
+    """The processor's model name (``platform.processor()`` where /proc/cpuinfo has none)."""
+    line = cpuinfo().get("model name")
+    return line.split(":", 1)[1].strip() if line else platform.processor()
+
+
 def features() -> set[str]:
     """The processor's feature flags (``avx2``, ``avx512f``, ...); empty off x86-64."""
     return set(cpuinfo().get("flags", ":").split(":", 1)[1].split()) if X86_64 else set()

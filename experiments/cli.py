@@ -14,7 +14,10 @@ SIGTERM (finished runs are kept; run again to resume).
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED, EXIT_TERMINATED = 1, 2, 130, 143
@@ -155,9 +158,15 @@ def _write_outputs(run_dir: Path, figures: bool) -> None:
     if not figures or summary.empty:
         return
     chosen = fig.choose_runs(run_dir)
-    for run_id in chosen:
-        fig.figures(run_dir, run_id)
-    path = fig.animate(run_dir, (fig.two_armed(run_dir, chosen) or chosen)[0])
+    moving = (fig.two_armed(run_dir, chosen) or chosen)[0]
+    # each figure set and the animation is a second or more of matplotlib: one process each,
+    # on every CPU (matplotlib is not safe from threads)
+    jobs = [(fig.figures, run_id) for run_id in chosen] + [(fig.animate, moving)]
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1),
+                             mp_context=context) as pool:
+        done = [pool.submit(draw, run_dir, run_id) for draw, run_id in jobs]
+        path = [future.result() for future in done][-1]
     print(f"figures of {', '.join(chosen)} in {run_dir / 'figures'}; animation {path}")
 
 

@@ -101,6 +101,10 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
               "seed": spec.seed, "host": socket.gethostname(), "pid": os.getpid(),
               "started": now()}
     try:
+        if not blas.state()["pinned"]:  # e.g. a Dask worker that loaded numpy first
+            raise RuntimeError(f"this process's numpy runs other OpenBLAS kernels than "
+                               f"{blas.CORETYPE}; start it with OPENBLAS_CORETYPE="
+                               f"{blas.CORETYPE} in its environment")
         problem = problem_of(spec.scenario, spec.scenario_options, threads)
         result = solver_of(spec, problem).solve(problem, seed=spec.seed)
         record["result"] = {k: getattr(result, k) for k in (

@@ -37,6 +37,7 @@ from tqdm.auto import tqdm
 import solvers
 from experiments import runs
 from experiments.config import ConfigError, Experiment, RunSpec
+from trajopt import blas
 
 MAX_RESTARTS = 3
 PR_SET_PDEATHSIG = 1  # prctl option of Linux: a signal for the process when its parent dies
@@ -340,12 +341,25 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
         process.terminate()
 
 
+def _check_workers_blas(states: dict[str, dict]) -> None:
+    """A ValueError naming the Dask workers whose numpy runs other OpenBLAS kernels than the
+    pinned ones (``dask worker`` loads numpy before trajopt can pin them): their runs would not
+    be the bits of a local run."""
+    unpinned = {worker: sorted({str(lib["architecture"]) for lib in state["libraries"]})
+                for worker, state in states.items() if not state["pinned"]}
+    if unpinned:
+        raise ValueError(f"--scheduler: the Dask workers {unpinned} run other OpenBLAS kernels "
+                         f"than {blas.CORETYPE}; start them with "
+                         f"OPENBLAS_CORETYPE={blas.CORETYPE} in their environment")
+
+
 def _on_dask(address: str, pending: list[RunSpec], name: str, threads: int, keep: Callable,
              progress: bool) -> None:
     from distributed import Client
     from distributed import as_completed as dask_completed
 
     with Client(address, set_as_default=False) as client:
+        _check_workers_blas(client.run(blas.state))
         builds = [client.submit(runs.prepare, *build, threads, pure=False)
                   for build, _ in _preparations(pending)]
         client.gather(builds)

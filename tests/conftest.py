@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import trajopt  # noqa: F401 (first: it fixes the BLAS kernels before numpy loads them)
+
+# isort: split
 import functools
 
 import numpy as np

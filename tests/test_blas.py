@@ -37,3 +37,18 @@ def test_native_leaves_openblas_its_own_choice():
     state = state_in_a_fresh_process(OPENBLAS_CORETYPE="Sandybridge", TRAJOPT_BLAS="native")
     assert state["OPENBLAS_CORETYPE"] == "Sandybridge" and state["replaced"] == {}
     assert {lib["architecture"] for lib in state["libraries"]} == {"Sandybridge"}
+
+
+def test_this_test_process_runs_the_pinned_kernels():
+    """conftest imports trajopt before numpy: the tests compute what `trajopt run` computes."""
+    state = blas.state()
+    assert state["pinned"], state
+
+
+def test_numpy_imported_first_with_other_kernels_is_warned_about():
+    if not {"avx2", "fma"} <= cpu.features():
+        pytest.skip("needs AVX2 and FMA")
+    code = "import numpy, warnings; warnings.simplefilter('always'); import trajopt"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, "OPENBLAS_CORETYPE": "Sandybridge"}, timeout=120)
+    assert done.returncode == 0 and "numpy was imported before trajopt" in done.stderr

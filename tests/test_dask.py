@@ -17,6 +17,7 @@ import pytest
 from test_experiments import ROOT, _wait_for_runs, write
 
 from experiments import config, runs, sweep
+from trajopt import cpu
 
 pytest.importorskip("distributed")
 DASK = Path(sys.executable).with_name("dask")
@@ -42,10 +43,11 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _start(log: Path, *args: str) -> subprocess.Popen:
+def _start(log: Path, *args: str, **env: str) -> subprocess.Popen:
     with open(log, "w") as stderr:
         return subprocess.Popen([str(DASK), *args], cwd=ROOT, stdout=subprocess.DEVNULL,
-                                stderr=stderr, start_new_session=True)
+                                stderr=stderr, start_new_session=True,
+                                env={**os.environ, **env})
 
 
 CRASHES = ("Segmentation", "signal 11", "SIGSEGV", "double free", "corrupted", "core dumped",
@@ -109,3 +111,35 @@ def test_a_default_threaded_worker_killed_midway_loses_and_repeats_no_run(tmp_pa
         np.testing.assert_equal(theirs[run_id]["metrics"], mine[run_id]["metrics"])
         np.testing.assert_array_equal(runs.arrays_of(local.run_dir, run_id)["x"],
                                       runs.arrays_of(run_dir, run_id)["x"])
+
+
+@pytest.mark.skipif(not DASK.exists(), reason="no dask command next to this Python")
+def test_a_worker_whose_numpy_runs_other_kernels_is_named_before_any_run(tmp_path):
+    """``dask worker`` loads numpy before trajopt can pin its kernels; a worker started where
+    OpenBLAS picks others (simulated: OPENBLAS_CORETYPE=Sandybridge) would not give a local
+    run's bits, so the sweep names it and how to start it, and runs nothing."""
+    if not {"avx2", "fma"} <= cpu.features():
+        pytest.skip("the kernels are pinned only with AVX2 and FMA")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = _start(tmp_path / "scheduler.log", "scheduler", "--host", "127.0.0.1",
+                       "--port", str(port), "--no-dashboard")
+    worker = None
+    try:
+        _wait_for_port(port)
+        worker = _start(tmp_path / "worker.log", "worker", address, "--no-dashboard",
+                        OPENBLAS_CORETYPE="Sandybridge")
+        end = time.monotonic() + 60
+        while "Registered to" not in (tmp_path / "worker.log").read_text():
+            assert time.monotonic() < end, "the worker did not register"
+            time.sleep(0.2)
+        run = subprocess.run([sys.executable, "-m", "experiments.cli", "run",
+                              str(write(tmp_path, CONFIG)), "--out", str(tmp_path / "dask"),
+                              "--scheduler", address, "--no-figures", "--quiet"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=300)
+    finally:
+        for process in [p for p in (worker, scheduler) if p is not None]:
+            _stop(process)
+    assert run.returncode == 2, run.stderr
+    assert "OPENBLAS_CORETYPE=Haswell" in run.stderr and "Sandybridge" in run.stderr
+    assert not list((tmp_path / "dask" / "threaded" / "runs").glob("*.json"))

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import sys
+import warnings
 
 from trajopt import cpu
 
@@ -44,6 +45,11 @@ def pin() -> None:
     if "numpy" in sys.modules:  # its BLAS has chosen its kernels already; its threads can change
         from threadpoolctl import threadpool_limits
         threadpool_limits(limits=1, user_api="blas")
+        if not state()["pinned"]:
+            warnings.warn("numpy was imported before trajopt, and its OpenBLAS runs other "
+                          f"kernels than {os.environ.get('OPENBLAS_CORETYPE')}: results may "
+                          "differ in the last bits from those of `trajopt run` and of other "
+                          "machines; import trajopt first", RuntimeWarning, stacklevel=3)
 
 
 def state() -> dict:

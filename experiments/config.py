@@ -63,7 +63,12 @@ class RunSpec:
     @property
     def id(self) -> str:
         """File-name-safe identifier, unique within an experiment."""
-        return f"{self.scenario}__{self.solver}__seed{self.seed}"
+        return run_id(self.scenario, self.solver, self.seed)
+
+
+def run_id(scenario: str, solver: str, seed) -> str:
+    """The identifier (and file stem) of the run of ``solver`` on ``scenario`` with ``seed``."""
+    return f"{scenario}__{solver}__seed{seed}"
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 import solvers
-from experiments.config import RunSpec
+from experiments.config import RunSpec, run_id
 from problems.analysis import Analysis
 from problems.define import from_table
 from trajopt import blas, cpu
@@ -332,6 +332,7 @@ def checked_records(run_dir: Path) -> tuple[list[dict], list[str]]:
     manifest = read_json(run_dir / "manifest.json") if (run_dir / "manifest.json").is_file() \
         else {}
     wanted = set(manifest.get("run_ids", [])) or None
+    digest = manifest.get("config_digest")
     kept, flagged = [], []
     for path in sorted((run_dir / "runs").glob("*.json")):
         try:
@@ -339,8 +340,7 @@ def checked_records(run_dir: Path) -> tuple[list[dict], list[str]]:
         except ValueError as error:
             flagged.append(str(error))
             continue
-        digest = manifest.get("config_digest")
-        own = f"{record['scenario']}__{record['solver']}__seed{record.get('seed')}"
+        own = run_id(record["scenario"], record["solver"], record.get("seed"))
         if record["id"] != own or (wanted is not None and record["id"] not in wanted):
             flagged.append(f"{path}: not a run of {run_dir / 'config.toml'}")
         elif digest and record.get("config_digest") != digest:

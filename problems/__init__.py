@@ -11,7 +11,6 @@ from __future__ import annotations
 import trajopt  # noqa: F401 (first: it fixes the BLAS kernels before numpy loads)
 
 # isort: split
-
 from problems.catalog import SCENARIOS
 from problems.define import define
 from problems.problem import NLP, FunctionProblem, Problem, from_functions

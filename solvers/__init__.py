@@ -7,8 +7,6 @@
 import trajopt  # noqa: F401 (first: it fixes the BLAS kernels before numpy loads)
 
 # isort: split
-
-
 from solvers.hybrid import Hybrid
 from solvers.ipopt import Ipopt
 from solvers.peers import CMAES, DifferentialEvolution, PygmoGACO, PymooPSO, PyswarmsPSO

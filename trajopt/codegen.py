@@ -10,7 +10,9 @@ time); a library is loaded only when it matches its record, and is rebuilt other
 cut short, overwritten or foreign is never loaded. A cache that cannot be written, or a build that
 fails, leaves the Function on the virtual machine with a warning.
 
-Flags: ``-O3``, which vectorises the loops between kernels (the same bits as ``-O2``);
+Flags: ``-O3``, which vectorises the loops between kernels (the same bits as ``-O2``), with
+gcc's combiner limited to pairs of instructions (its search over three and four takes a third of
+the build of the long straight-line kernels and gives no faster code; the same bits);
 ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``; ``-fno-math-errno``, which lets
 it inline ``sqrt`` in vector code; ``-fno-semantic-interposition -fno-plt``: CasADi's helpers
 (``casadi_sq``, ``casadi_fmax``, ...) are global functions of the library, which ``-fPIC`` code
@@ -51,8 +53,9 @@ def vector_flags() -> tuple[str, ...]:
     return {"avx512": ("-mavx512f",), "avx2": ("-mavx2",), "sse2": ()}[cpu.simd()]
 
 
-FAST_FLAGS = ("-O3", "-ffinite-math-only", "-fno-signed-zeros", "-fno-math-errno",
-              "-fno-semantic-interposition", "-fno-plt", "-ffp-contract=off", *vector_flags())
+FAST_FLAGS = ("-O3", "--param=max-combine-insns=2", "-ffinite-math-only", "-fno-signed-zeros",
+              "-fno-math-errno", "-fno-semantic-interposition", "-fno-plt", "-ffp-contract=off",
+              *vector_flags())
 PORTABLE_FLAGS = ("-O2", "-ffp-contract=off")  # fused multiply-adds are gcc's default on aarch64
 DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, built in 2/3 the time
 
@@ -269,7 +272,7 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
     return None, error
 
 
-SECONDS_PER_MB = {"-O3": 75.0, "-O2": 65.0, "-O1": 30.0, "-Og": 20.0}
+SECONDS_PER_MB = {"-O3": 60.0, "-O2": 65.0, "-O1": 30.0, "-Og": 20.0}
 """gcc's time per MB of generated C on one core of an x86-64 server, by optimisation level
 (the rollout and scenario kernels: long straight-line functions)."""
 ANNOUNCE_SECONDS = 5.0  # builds expected to take longer are announced on stderr

@@ -144,6 +144,19 @@ def test_sample_kernel_is_the_curve_and_its_derivatives(end, rng):
         np.testing.assert_allclose(np.array(out), expected, rtol=1e-13, atol=1e-12)
 
 
+@pytest.mark.parametrize("end", ["rest", "free"])
+def test_sample_kernel_gives_the_bits_of_its_scalar_expansion(end, rng):
+    """The kernel is one sparse product (MX); expanded to scalar expressions (SX, as the kernel
+    was written before) it gives the same numbers bit for bit."""
+    bz = bezier("dasr7", end=end, tf_mode="variable")
+    kernel = bz.sample_kernel((np.linspace(0.0, 1.0, 13), 0), (np.linspace(0.0, 1.0, 7), 1))
+    assert kernel.is_a("MXFunction")
+    scalar = kernel.expand()
+    for x in rng.uniform(bz.lower_bounds, bz.upper_bounds, (20, bz.n_var)):
+        for a, b in zip(kernel(x), scalar(x), strict=True):
+            assert np.array_equal(np.array(a), np.array(b))
+
+
 def test_bad_bezier_inputs():
     r = robot("dasr7")
     args = (theta0("dasr7"), r.lower, r.upper, r.vel_limit, r.acc_limit)

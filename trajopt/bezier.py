@@ -187,13 +187,17 @@ class BezierJoints:
 
     def sample_kernel(self, *samples: tuple[np.ndarray, int]) -> ca.Function:
         """x → for each (τ, order) of ``samples`` dᵒʳᵈᵉʳθ/dτᵒʳᵈᵉʳ at the normalised times τ
-        (n_joints × len(τ)), as one SX kernel.
+        (n_joints × len(τ)), as one kernel.
 
         The product of the control points with a dense basis costs n+1 products per joint and
         time; composed with the affine map x → P beforehand, each sample of a joint sums over
-        that joint's variables only (3 instead of 8 for rest-to-rest curves of degree 7).
+        that joint's variables only (3 instead of 8 for rest-to-rest curves of degree 7). The
+        kernel is one sparse matrix product (MX): its C is a loop over a table of coefficients,
+        where scalar (SX) code would be thousands of statements that gcc takes most of an
+        evaluator's build to optimise; the sums are taken in the same order, so the bits are
+        those of the scalar code.
         """
-        x = ca.SX.sym("x", self.n_var)
+        x = ca.MX.sym("x", self.n_var)
         m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c[j, k]
         c = self._c.reshape(self.n_joints, self.degree + 1)
         out = []

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.report import gather_rows, write_table
+from experiments.report import counts, gather_rows, quartiles, read_runs, spreads, write_table
 from problems.benchmarks import CEC2006, TOLERANCE, UNCOUNTED
 from problems.problem import Problem
 from solvers import TYPES, ConstrainedPSO
@@ -77,14 +77,17 @@ def run(variant: str, name: str, seed: int, evaluations: int) -> dict:
 
 
 def per_problem(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per problem and variant: success rate, median f − f*, median evaluations to success,
-    median overhead share."""
+    """Per problem and variant: runs, successes, f − f* (median, 25 % and 75 % quantiles),
+    median constraint violation, median evaluations to success, median overhead share."""
     rows = []
     for (variant, name), g in runs.groupby(["variant", "problem"], sort=False):
         ok = g[g["solved"]]
+        gap, gap_q25, gap_q75 = quartiles(g["gap"])
         rows.append({"variant": variant, "problem": name, "counted": name not in UNCOUNTED,
-                     "runs": len(g), "success_rate": g["solved"].mean(),
-                     "median_gap": g["gap"].median(), "median_maxcv": g["maxcv"].median(),
+                     "runs": len(g), "successes": int(g["solved"].sum()),
+                     "success_rate": g["solved"].mean(), "median_gap": gap,
+                     "gap_q25": gap_q25, "gap_q75": gap_q75,
+                     "median_maxcv": g["maxcv"].median(),
                      "median_evaluations_to_success": ok["evaluations"].median()
                      if len(ok) else np.nan,
                      "median_overhead": g["overhead"].median()})
@@ -92,19 +95,65 @@ def per_problem(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def per_variant(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per variant, over the counted problems: runs, success rate, problems always solved."""
+    """Per variant, over the counted problems: runs, successes, problems always and never
+    solved, evaluations to success (median, 25 % and 75 % quantiles), median overhead."""
     counted = runs[~runs["problem"].isin(UNCOUNTED)]
     rows = []
     for variant, g in counted.groupby("variant", sort=False):
         by_problem = g.groupby("problem")["solved"].mean()
+        evaluations = quartiles(g.loc[g["solved"], "evaluations"])
         rows.append({"variant": variant, "runs": len(g), "seeds": g["seed"].nunique(),
-                     "success_rate": g["solved"].mean(),
+                     "successes": int(g["solved"].sum()), "success_rate": g["solved"].mean(),
                      "problems_always_solved": int((by_problem == 1).sum()),
                      "problems_never_solved": ", ".join(by_problem.index[by_problem == 0]),
-                     "median_evaluations_to_success": g.loc[g["solved"],
-                                                            "evaluations"].median(),
+                     "median_evaluations_to_success": evaluations[0],
+                     "evaluations_to_success_q25": evaluations[1],
+                     "evaluations_to_success_q75": evaluations[2],
                      "median_overhead": g["overhead"].median()})
     return pd.DataFrame(rows)
+
+
+def shown_problems(table: pd.DataFrame) -> pd.DataFrame:
+    """:func:`per_problem` as its Markdown table shows it: successes of the runs ("9/10"),
+    f − f* as median [25 %, 75 % quantiles]."""
+    out = table.drop(columns=["runs", "successes", "success_rate", "median_gap", "gap_q25",
+                              "gap_q75"])
+    out.insert(3, "success", counts(table["successes"], table["runs"]))
+    out.insert(4, "f − f* median [IQR]", spreads(table["median_gap"], table["gap_q25"],
+                                                 table["gap_q75"]))
+    return out
+
+
+def shown_variants(summary: pd.DataFrame) -> pd.DataFrame:
+    """:func:`per_variant` as its Markdown table shows it: successes of the runs, evaluations
+    to success as median [25 %, 75 % quantiles]."""
+    out = summary.drop(columns=["successes", "success_rate", "median_evaluations_to_success",
+                                "evaluations_to_success_q25", "evaluations_to_success_q75"])
+    out.insert(3, "success", counts(summary["successes"], summary["runs"]))
+    out.insert(6, "evaluations to success median [IQR]", spreads(
+        summary["median_evaluations_to_success"], summary["evaluations_to_success_q25"],
+        summary["evaluations_to_success_q75"], ".3g"))
+    return out
+
+
+def write_tables(runs: pd.DataFrame, out: Path, stem: str, seeds: int, ablation_seeds: int,
+                 evaluations: int) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """:func:`per_problem` and :func:`per_variant` of ``runs`` written as
+    ``<out>/<stem>_benchmarks.{csv,md}`` and ``<out>/<stem>_summary.{csv,md}``; returned."""
+    table, summary = per_problem(runs), per_variant(runs)
+    budget = f"at most {evaluations:,} evaluations per run (derivatives included)"
+    criterion = ("success: the returned point meets every g ≤ 0 without slack and every "
+                 "|h| ≤ 1e-4, and f − f* ≤ 1e-4 (CEC 2006); runs stop at success")
+    write_table(table, out, f"{stem}_benchmarks",
+                f"CEC 2006, {budget}; {seeds} seeds for the default swarm, "
+                f"{ablation_seeds} for the other rows; {criterion} (peers: no early "
+                "stop). g20 has no known feasible point (not counted). overhead = share of "
+                "wall time outside evaluate.", floatfmt=".4g", shown=shown_problems(table))
+    write_table(summary, out, f"{stem}_summary",
+                f"CEC 2006 without g20, per solver or variant (each part of the default swarm "
+                f"removed in turn), {budget}; {criterion}.", floatfmt=".4g",
+                shown=shown_variants(summary))
+    return table, summary
 
 
 def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -118,6 +167,10 @@ def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     parser.add_argument("--problems", default=",".join(CEC2006))
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--stem", default="pso", help="file names: <stem>_benchmarks, ...")
+    parser.add_argument("--summarise", action="store_true",
+                        help="write the tables again from <out>/<stem>_runs.csv, running "
+                             "nothing (give the --seeds, --ablation-seeds and --evaluations of "
+                             "those runs)")
     args = parser.parse_args(argv)
     variants, names = args.variants.split(","), args.problems.split(",")
     if min(args.seeds, args.ablation_seeds, args.evaluations, args.jobs) < 1:
@@ -128,23 +181,17 @@ def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     for n in names:
         if n not in CEC2006:
             parser.error(f"unknown problem {n!r}; valid: {list(CEC2006)}")
+    if args.summarise:
+        runs = read_runs(args.out / f"{args.stem}_runs.csv", parser)
+        return write_tables(runs, args.out, args.stem, args.seeds, args.ablation_seeds,
+                            args.evaluations)
     jobs = [(v, n, s, args.evaluations) for v in variants for n in names
             for s in range(args.seeds if v == "default" else args.ablation_seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
         runs = gather_rows(pool.map(run, *zip(*jobs, strict=True), chunksize=4),
                            args.out / f"{args.stem}_runs.csv")
-    table, summary = per_problem(runs), per_variant(runs)
-    budget = f"at most {args.evaluations:,} evaluations per run (derivatives included)"
-    criterion = ("success: the returned point meets every g ≤ 0 without slack and every "
-                 "|h| ≤ 1e-4, and f − f* ≤ 1e-4 (CEC 2006); runs stop at success")
-    write_table(table, args.out, f"{args.stem}_benchmarks",
-                f"CEC 2006, {budget}; {args.seeds} seeds for the default swarm, "
-                f"{args.ablation_seeds} for the other rows; {criterion} (peers: no early "
-                "stop). g20 has no known feasible point (not counted). overhead = share of "
-                "wall time outside evaluate.", floatfmt=".4g")
-    write_table(summary, args.out, f"{args.stem}_summary",
-                f"CEC 2006 without g20, per solver or variant (each part of the default swarm "
-                f"removed in turn), {budget}; {criterion}.", floatfmt=".4g")
+    table, summary = write_tables(runs, args.out, args.stem, args.seeds, args.ablation_seeds,
+                                  args.evaluations)
     print(summary.to_string(index=False))
     print(table.to_string(index=False))
     return table, summary

@@ -25,7 +25,7 @@ import pandas as pd
 
 import problems
 from experiments import bench_constrained
-from experiments.report import gather_rows, write_table
+from experiments.report import counts, gather_rows, quartiles, read_runs, spreads, write_table
 from experiments.runs import problem_of
 from solvers import ConstrainedPSO
 
@@ -52,16 +52,30 @@ def run(variant: str, name: str, seed: int, evaluations: int, threads: int) -> d
 
 
 def summary(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per scenario and variant: runs, successes, medians of Φ_int, objective, wall time."""
+    """Per scenario and variant: runs, successes, medians of Φ_int, violation and wall time,
+    and the objective's median with its 25 % and 75 % quantiles."""
     rows = []
     for (name, variant), g in runs.groupby(["scenario", "variant"], sort=False):
+        median, q25, q75 = quartiles(g["objective"])
         rows.append({"scenario": name, "variant": variant, "runs": len(g),
                      "successes": int(g["success"].sum()),
                      "median_phi_int_deg2": g["phi_int_deg2"].median(),
-                     "median_objective": g["objective"].median(),
+                     "median_objective": median, "objective_q25": q25, "objective_q75": q75,
                      "median_violation": g["violation"].median(),
                      "median_wall_time_s": g["wall_time"].median()})
     return pd.DataFrame(rows)
+
+
+def shown(table: pd.DataFrame) -> pd.DataFrame:
+    """The summary as its Markdown table shows it: successes of the runs ("9/10"), the
+    objective as median [25 %, 75 % quantiles]."""
+    out = table.drop(columns=["runs", "successes", "median_objective", "objective_q25",
+                              "objective_q75"])
+    out.insert(2, "success", counts(table["successes"], table["runs"]))
+    out.insert(4, "objective median [IQR]", spreads(table["median_objective"],
+                                                    table["objective_q25"],
+                                                    table["objective_q75"]))
+    return out
 
 
 def write_summary(runs: pd.DataFrame, out: Path, stem: str, seeds: int,
@@ -72,7 +86,8 @@ def write_summary(runs: pd.DataFrame, out: Path, stem: str, seeds: int,
                 f"The constrained swarm on the scenarios, {seeds} seeds, at most "
                 f"{evaluations:,} evaluations per run (derivatives included: n_var per Jacobian "
                 "by differences, n_var + 1 per exact row); success: SPEC §4 (e_p ≤ 5 mm, "
-                "e_o ≤ 0.5° on every arm, every constraint met).", floatfmt=".4g")
+                "e_o ≤ 0.5° on every arm, every constraint met); objective: Φ_int (rad²) or "
+                "t_f (s).", floatfmt=".4g", shown=shown(table))
     return table
 
 
@@ -85,6 +100,9 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--stem", default="scenario_swarm")
+    parser.add_argument("--summarise", action="store_true",
+                        help="write the summary again from <out>/<stem>_runs.csv, running "
+                             "nothing (give the --seeds and --evaluations of those runs)")
     args = parser.parse_args(argv)
     variants, names = args.variants.split(","), args.scenarios.split(",")
     if min(args.seeds, args.evaluations, args.jobs) < 1:
@@ -95,6 +113,9 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     for n in names:
         if n not in problems.names():
             parser.error(f"unknown scenario {n!r}; valid: {problems.names()}")
+    if args.summarise:
+        runs = read_runs(args.out / f"{args.stem}_runs.csv", parser)
+        return write_summary(runs, args.out, args.stem, args.seeds, args.evaluations)
     threads = max(1, (os.cpu_count() or 1) // args.jobs)  # as `trajopt run`: no oversubscription
     jobs = [(v, n, s, args.evaluations, threads) for s in range(args.seeds) for n in names
             for v in variants]  # seed by seed, so that a run cut short has every row

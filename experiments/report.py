@@ -2,11 +2,32 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 from collections.abc import Iterable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+
+
+def counts(successes: Iterable[int], runs: Iterable[int]) -> list[str]:
+    """Successes as counts of the runs ("9/10"): a share alone hides how few runs it is of."""
+    return [f"{int(k)}/{int(n)}" for k, n in zip(successes, runs, strict=True)]
+
+
+def spreads(medians: Iterable[float], q25: Iterable[float], q75: Iterable[float],
+            fmt: str = ".4g") -> list[str]:
+    """Medians with their interquartile range ("0.2 [0.1, 0.4]": the 25 % and 75 % quantiles);
+    empty where there is no value (no run to take it over)."""
+    return ["" if np.isnan(m) else f"{m:{fmt}} [{lo:{fmt}}, {hi:{fmt}}]"
+            for m, lo, hi in zip(medians, q25, q75, strict=True)]
+
+
+def quartiles(values: pd.Series) -> tuple[float, float, float]:
+    """Median, 25 % and 75 % quantiles of ``values`` (NaN for none)."""
+    values = values.astype(float)
+    return values.median(), values.quantile(0.25), values.quantile(0.75)
 
 
 def write_table(table: pd.DataFrame, directory: Path, stem: str, caption: str,
@@ -25,6 +46,14 @@ def write_table(table: pd.DataFrame, directory: Path, stem: str, caption: str,
         (directory / f"{stem}.tex").write_text(shown.to_latex(
             index=False, float_format=f"%{floatfmt}", caption=caption, na_rep="--",
             label=f"tab:{stem}"))
+
+
+def read_runs(path: Path, parser: argparse.ArgumentParser) -> pd.DataFrame:
+    """The rows a benchmark wrote to ``path`` (:func:`gather_rows`), for writing its tables
+    again; a usage error through ``parser`` when there is no such file."""
+    if not path.is_file():
+        parser.error(f"no runs file {path}; run the benchmark first (without --summarise)")
+    return pd.read_csv(path)
 
 
 def gather_rows(rows: Iterable[dict], path: Path, show: bool = True) -> pd.DataFrame:

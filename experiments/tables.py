@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from experiments import runs
-from experiments.report import write_table
+from experiments.report import counts, spreads, write_table
 from problems.options import DEG
 
 # run-table column: (metric key, factor from SI to the display unit)
@@ -106,11 +106,9 @@ def shown_summary(summary: pd.DataFrame) -> pd.DataFrame:
     and 75 % quantiles over the finished runs), so that a table says how sure it is."""
     shown = summary.drop(columns=["successes", "success_rate_pct", "objective_median",
                                   "objective_iqr"])
-    shown.insert(3, "success", [f"{k}/{n}" for k, n in zip(summary["successes"],
-                                                           summary["runs"], strict=True)])
-    shown.insert(5, "objective", [f"{m:.4g} [{lo:.4g}, {hi:.4g}]" for m, lo, hi in zip(
-        summary["objective_median"], summary["objective_q25"], summary["objective_q75"],
-        strict=True)])
+    shown.insert(3, "success", counts(summary["successes"], summary["runs"]))
+    shown.insert(5, "objective", spreads(summary["objective_median"], summary["objective_q25"],
+                                         summary["objective_q75"]))
     return shown.drop(columns=["objective_q25", "objective_q75"])
 
 

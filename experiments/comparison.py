@@ -45,7 +45,8 @@ def comparison(sweep: pd.DataFrame, cec: pd.DataFrame) -> pd.DataFrame:
                         f"{scenario} wall time (s)"]
         table = table.join(part, on="solver")
     cec = cec.assign(solver=[CEC_NAMES.get(v, v) for v in cec["variant"]]).set_index("solver")
-    cec = pd.DataFrame({"CEC successes": cec["successes"], "CEC runs": cec["runs"],
+    successes = (cec["success_rate"] * cec["runs"]).round().astype(int)  # the share is k/runs
+    cec = pd.DataFrame({"CEC successes": successes, "CEC runs": cec["runs"],
                         "CEC never solved": cec["problems_never_solved"].fillna("")})
     return table.join(cec, on="solver")
 

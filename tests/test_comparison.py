@@ -22,7 +22,7 @@ def _sweep() -> pd.DataFrame:
 
 def _cec() -> pd.DataFrame:
     return pd.DataFrame({"variant": ["default", "paper", "cma_es"], "runs": [230, 230, 230],
-                         "successes": [210, 46, 175],
+                         "success_rate": [210 / 230, 46 / 230, 175 / 230],
                          "problems_never_solved": ["g02", "g01, g02", None]})
 
 

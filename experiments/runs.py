@@ -87,7 +87,7 @@ def prepare(scenario: str, options: dict, ipopt: list[dict], jacobian: bool = Fa
         if jacobian and problem.has_jacobian:
             problem.jacobian(problem.lower[None, :])
         for settings in ipopt:
-            solvers.Ipopt(**settings)._solver(problem)
+            solvers.Ipopt(**settings).prepare(problem)
     except Exception:  # noqa: BLE001 (each run of the scenario records the error)
         pass
 

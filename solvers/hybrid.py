@@ -53,7 +53,7 @@ class Hybrid:
         """Swarm with ``seed``, then IPOPT from its best point."""
         start = time.perf_counter()
         seed = opt.seed(seed)
-        self.ipopt._solver(problem)  # a problem IPOPT cannot take fails before the swarm
+        self.ipopt.prepare(problem)  # a problem IPOPT cannot take fails before the swarm
         swarm = self.pso.solve(problem, seed=seed)
         polish = self.ipopt.solve(problem, x0=swarm.x)
         kept = polish if bool(better(polish.f, polish.violation, swarm.f, swarm.violation)) \

@@ -85,6 +85,12 @@ class Ipopt:
         self.options = o
         self._solvers: dict[int, tuple] = {}
 
+    def prepare(self, problem: Problem) -> None:
+        """Build ``problem``'s NLP solver now (its derivatives compiled, or loaded from the
+        cache), as the first :meth:`solve` would: a problem IPOPT cannot take fails here, and
+        parallel runs do not compile the same code twice."""
+        self._solver(problem)
+
     def _solver(self, problem: Problem) -> tuple:
         """The nlpsol of a problem, built once per problem object."""
         key = id(problem)

@@ -11,7 +11,7 @@ not counted. Writes ``results/<stem>_runs.csv`` (a row per run, as each ends),
 cma_es,pygmo_gaco,...``) get the same functions, budget and seeds, and no early stop.
 
     python -m experiments.bench_constrained [--seeds 10] [--evaluations 500000] [--jobs 2]
-        [--variants default,paper] [--ablation-seeds 3] [--stem pso]
+        [--variants default,paper] [--ablation-seeds 3] [--stem pso] [--summarise]
 """
 
 from __future__ import annotations
@@ -25,7 +25,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from experiments.report import counts, gather_rows, quartiles, read_runs, spreads, write_table
+from experiments.report import (
+    SPREAD,
+    counts,
+    gather_rows,
+    quartiles,
+    read_runs,
+    spreads,
+    write_table,
+)
 from problems.benchmarks import CEC2006, TOLERANCE, UNCOUNTED
 from problems.problem import Problem
 from solvers import TYPES, ConstrainedPSO
@@ -119,7 +127,7 @@ def shown_problems(table: pd.DataFrame) -> pd.DataFrame:
     out = table.drop(columns=["runs", "successes", "success_rate", "median_gap", "gap_q25",
                               "gap_q75"])
     out.insert(3, "success", counts(table["successes"], table["runs"]))
-    out.insert(4, "f − f* median [IQR]", spreads(table["median_gap"], table["gap_q25"],
+    out.insert(4, f"f − f* {SPREAD}", spreads(table["median_gap"], table["gap_q25"],
                                                  table["gap_q75"]))
     return out
 
@@ -130,23 +138,34 @@ def shown_variants(summary: pd.DataFrame) -> pd.DataFrame:
     out = summary.drop(columns=["successes", "success_rate", "median_evaluations_to_success",
                                 "evaluations_to_success_q25", "evaluations_to_success_q75"])
     out.insert(3, "success", counts(summary["successes"], summary["runs"]))
-    out.insert(6, "evaluations to success median [IQR]", spreads(
+    out.insert(6, f"evaluations to success {SPREAD}", spreads(
         summary["median_evaluations_to_success"], summary["evaluations_to_success_q25"],
-        summary["evaluations_to_success_q75"], ".3g"))
+        summary["evaluations_to_success_q75"], ",.0f"))
     return out
 
 
-def write_tables(runs: pd.DataFrame, out: Path, stem: str, seeds: int, ablation_seeds: int,
+def seeds_text(runs: pd.DataFrame) -> str:
+    """How many seeds the rows of ``runs`` have: "10 seeds", or "10 seeds for the default
+    swarm, 3 for the other rows"."""
+    per_variant = runs.groupby("variant", sort=False)["seed"].nunique()
+    others = per_variant.drop("default", errors="ignore")
+    if "default" not in per_variant or others.empty or set(others) == {per_variant["default"]}:
+        return f"{per_variant.max()} seeds"
+    return (f"{per_variant['default']} seeds for the default swarm, {others.max()} for the "
+            "other rows")
+
+
+def write_tables(runs: pd.DataFrame, out: Path, stem: str,
                  evaluations: int) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """:func:`per_problem` and :func:`per_variant` of ``runs`` written as
-    ``<out>/<stem>_benchmarks.{csv,md}`` and ``<out>/<stem>_summary.{csv,md}``; returned."""
+    """:func:`per_problem` and :func:`per_variant` of ``runs`` (run at most ``evaluations``
+    evaluations each) written as ``<out>/<stem>_benchmarks.{csv,md}`` and
+    ``<out>/<stem>_summary.{csv,md}``; returned."""
     table, summary = per_problem(runs), per_variant(runs)
     budget = f"at most {evaluations:,} evaluations per run (derivatives included)"
     criterion = ("success: the returned point meets every g ≤ 0 without slack and every "
                  "|h| ≤ 1e-4, and f − f* ≤ 1e-4 (CEC 2006); runs stop at success")
     write_table(table, out, f"{stem}_benchmarks",
-                f"CEC 2006, {budget}; {seeds} seeds for the default swarm, "
-                f"{ablation_seeds} for the other rows; {criterion} (peers: no early "
+                f"CEC 2006, {budget}; {seeds_text(runs)}; {criterion} (peers: no early "
                 "stop). g20 has no known feasible point (not counted). overhead = share of "
                 "wall time outside evaluate.", floatfmt=".4g", shown=shown_problems(table))
     write_table(summary, out, f"{stem}_summary",
@@ -161,19 +180,23 @@ def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     parser.add_argument("--seeds", type=int, default=10, help="seeds of the default swarm")
     parser.add_argument("--ablation-seeds", type=int, default=3,
                         help="seeds of every other variant")
-    parser.add_argument("--evaluations", type=int, default=500_000)
+    parser.add_argument("--evaluations", type=int, default=None,
+                        help="budget per run (default 500,000; with --summarise, required: "
+                             "the budget the runs had)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--variants", default=",".join(VARIANTS))
     parser.add_argument("--problems", default=",".join(CEC2006))
     parser.add_argument("--out", type=Path, default=Path("results"))
     parser.add_argument("--stem", default="pso", help="file names: <stem>_benchmarks, ...")
     parser.add_argument("--summarise", action="store_true",
-                        help="write the tables again from <out>/<stem>_runs.csv, running "
-                             "nothing (give the --seeds, --ablation-seeds and --evaluations of "
-                             "those runs)")
+                        help="write the tables again from every row of <out>/<stem>_runs.csv, "
+                             "running nothing")
     args = parser.parse_args(argv)
+    if args.summarise and args.evaluations is None:
+        parser.error("--summarise needs --evaluations: the budget of the runs in the file")
+    evaluations = 500_000 if args.evaluations is None else args.evaluations
     variants, names = args.variants.split(","), args.problems.split(",")
-    if min(args.seeds, args.ablation_seeds, args.evaluations, args.jobs) < 1:
+    if min(args.seeds, args.ablation_seeds, evaluations, args.jobs) < 1:
         parser.error("--seeds, --ablation-seeds, --evaluations and --jobs must be >= 1")
     for v in variants:
         if v not in VARIANTS and v not in PEERS:
@@ -181,17 +204,14 @@ def main(argv: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     for n in names:
         if n not in CEC2006:
             parser.error(f"unknown problem {n!r}; valid: {list(CEC2006)}")
-    if args.summarise:
-        runs = read_runs(args.out / f"{args.stem}_runs.csv", parser)
-        return write_tables(runs, args.out, args.stem, args.seeds, args.ablation_seeds,
-                            args.evaluations)
-    jobs = [(v, n, s, args.evaluations) for v in variants for n in names
-            for s in range(args.seeds if v == "default" else args.ablation_seeds)]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        runs = gather_rows(pool.map(run, *zip(*jobs, strict=True), chunksize=4),
-                           args.out / f"{args.stem}_runs.csv")
-    table, summary = write_tables(runs, args.out, args.stem, args.seeds, args.ablation_seeds,
-                                  args.evaluations)
+    path = args.out / f"{args.stem}_runs.csv"
+    if not args.summarise:
+        jobs = [(v, n, s, evaluations) for v in variants for n in names
+                for s in range(args.seeds if v == "default" else args.ablation_seeds)]
+        with ProcessPoolExecutor(args.jobs) as pool:
+            gather_rows(pool.map(run, *zip(*jobs, strict=True), chunksize=4), path)
+    # the tables come from the file in both cases, so that they are the same either way
+    table, summary = write_tables(read_runs(path, parser), args.out, args.stem, evaluations)
     print(summary.to_string(index=False))
     print(table.to_string(index=False))
     return table, summary

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from experiments.report import counts, spreads, write_table
+from experiments.report import SPREAD, counts, spreads, write_table
 
 CEC_NAMES = {"default": "ConstrainedPSO", "paper": "ConstrainedPSO-paper"}
 """Sweep labels of the :mod:`experiments.bench_constrained` variants whose names differ (the peers
@@ -65,7 +65,7 @@ def shown(table: pd.DataFrame) -> pd.DataFrame:
             continue
         unit = next(c for c in table.columns if c.startswith(f"{group} median ("))[
             len(f"{group} median "):]
-        out[f"{group} median [IQR] {unit}"] = spreads(*(table[f"{group} {q} {unit}"]
+        out[f"{group} {SPREAD} {unit}"] = spreads(*(table[f"{group} {q} {unit}"]
                                                       for q in ("median", "q25", "q75")))
         for column in (f"{group} best {unit}", f"{group} evaluations",
                        f"{group} wall time (s)"):

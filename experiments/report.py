@@ -16,6 +16,9 @@ def counts(successes: Iterable[int], runs: Iterable[int]) -> list[str]:
     return [f"{int(k)}/{int(n)}" for k, n in zip(successes, runs, strict=True)]
 
 
+SPREAD = "median [25 %, 75 %]"  # what a column of :func:`spreads` holds, for its header
+
+
 def spreads(medians: Iterable[float], q25: Iterable[float], q75: Iterable[float],
             fmt: str = ".4g") -> list[str]:
     """Medians with their interquartile range ("0.2 [0.1, 0.4]": the 25 % and 75 % quantiles);
@@ -53,7 +56,10 @@ def read_runs(path: Path, parser: argparse.ArgumentParser) -> pd.DataFrame:
     again; a usage error through ``parser`` when there is no such file."""
     if not path.is_file():
         parser.error(f"no runs file {path}; run the benchmark first (without --summarise)")
-    return pd.read_csv(path)
+    try:
+        return pd.read_csv(path)
+    except pd.errors.EmptyDataError:
+        parser.error(f"the runs file {path} has no runs")
 
 
 def gather_rows(rows: Iterable[dict], path: Path, show: bool = True) -> pd.DataFrame:

@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from experiments import runs
-from experiments.report import counts, spreads, write_table
+from experiments.report import SPREAD, counts, spreads, write_table
 from problems.options import DEG
 
 # run-table column: (metric key, factor from SI to the display unit)
@@ -121,7 +121,7 @@ def _best(done: pd.DataFrame) -> float:
 HEADERS = {
     "scenario": "scenario", "solver": "solver", "runs": "runs", "failed": "failed",
     "success_rate_pct": "success (%)", "objective_unit": "objective unit",
-    "success": "success (runs)", "objective": "objective median [IQR]",
+    "success": "success (runs)", "objective": f"objective {SPREAD}",
     "objective_median": "objective median", "objective_iqr": "objective IQR",
     "objective_best": "objective best (successful)", "phi_int_deg2": "Φ_int (deg²)",
     "phi_f_deg": "Φ_f (deg)", "phi_max_deg": "Φ_max (deg)", "e_p_mm": "e_p (mm)",

@@ -21,18 +21,21 @@ def test_scenario_benchmark_writes_runs_and_summary(tmp_path):
         row = table[table["variant"] == variant].iloc[0]
         assert row["successes"] == g["success"].sum() and row["runs"] == 2
         assert row["median_phi_int_deg2"] == g["phi_int_deg2"].median()
-        lo, hi = g["objective"].min(), g["objective"].max()  # two runs: the quartiles lie a
-        assert row["objective_q25"] == pytest.approx(lo + (hi - lo) / 4, rel=1e-12)  # quarter
-        assert row["objective_q75"] == pytest.approx(hi - (hi - lo) / 4, rel=1e-12)  # in
+        lo, hi = g["phi_int_deg2"].min(), g["phi_int_deg2"].max()  # the objective, deg²
+        assert row["objective_unit"] == "deg²"
+        # two runs: the quartiles lie a quarter of the way in from each end
+        assert row["objective_q25"] == pytest.approx(lo + (hi - lo) / 4, rel=1e-12)
+        assert row["objective_q75"] == pytest.approx(hi - (hi - lo) / 4, rel=1e-12)
     shown = (tmp_path / "s_summary.md").read_text()
     assert shown.count("planar_reach") == 3
     for row in table.itertuples():
-        assert f"{row.successes}/2" in shown
-        assert f"{row.median_objective:.4g} [{row.objective_q25:.4g}, {row.objective_q75:.4g}]" \
+        assert f"| {row.successes}/2 " in shown
+        assert f"{row.objective_median:.4g} [{row.objective_q25:.4g}, {row.objective_q75:.4g}]" \
             in shown
     first = (tmp_path / "s_summary.csv").read_text()
     (tmp_path / "s_summary.csv").unlink()
-    again = bench_scenarios.main(["--seeds", "2", "--evaluations", "800", "--out", str(tmp_path),
-                                  "--stem", "s", "--summarise"])  # from the runs file alone
+    again = bench_scenarios.main(["--evaluations", "800", "--out", str(tmp_path), "--stem", "s",
+                                  "--summarise"])  # from the runs file alone
+    assert "2 seeds, at most 800 evaluations" in (tmp_path / "s_summary.md").read_text()
     assert (tmp_path / "s_summary.csv").read_text() == first
     pd.testing.assert_frame_equal(again, table)

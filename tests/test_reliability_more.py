@@ -59,6 +59,20 @@ def test_one_library_built_from_four_threads_at_once_is_built_once_with_its_flag
     assert float(built[0](np.array([0.5, 2.0]))) == pytest.approx(np.sin(0.5) * 2.0, rel=1e-15)
 
 
+def test_flags_the_compiler_rejects_fall_back_to_the_portable_build_with_a_warning(
+        tmp_path, monkeypatch):
+    monkeypatch.setenv("TRAJOPT_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("flags_fallback_probe", [x], [ca.sin(x[0]) * x[1]])
+    with pytest.warns(RuntimeWarning, match=r"with -O3 --no-such-flag failed, built with "
+                                            r"-O2 -ffp-contract=off instead .*no-such-flag"):
+        built = codegen.compile_function(fn, ("-O3", "--no-such-flag"))
+    assert built.is_a("External")
+    assert float(built(np.array([0.5, 2.0]))) == pytest.approx(np.sin(0.5) * 2.0, rel=1e-15)
+    with _no_warning():  # the portable flags themselves are no fallback
+        codegen.compile_function(fn, codegen.PORTABLE_FLAGS)
+
+
 class _no_warning:  # noqa: N801 (a context manager used like a function)
     """Fails if the block warns (a failed build falls back with a warning)."""
 

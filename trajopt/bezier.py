@@ -193,9 +193,10 @@ class BezierJoints:
         time; composed with the affine map x → P beforehand, each sample of a joint sums over
         that joint's variables only (3 instead of 8 for rest-to-rest curves of degree 7). The
         kernel is one sparse matrix product (MX): its C is a loop over a table of coefficients,
-        where scalar (SX) code would be thousands of statements that gcc takes most of an
-        evaluator's build to optimise; the sums are taken in the same order, so the bits are
-        those of the scalar code.
+        where scalar (SX) code would be thousands of statements, more than half of a dual-arm
+        evaluator's C; the sums are taken in the same order, so its values are the bits of the
+        scalar code (derivatives through it, whose sums CasADi orders otherwise, may differ in
+        the last bits).
         """
         x = ca.MX.sym("x", self.n_var)
         m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c[j, k]

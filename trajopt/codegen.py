@@ -11,8 +11,8 @@ cut short, overwritten or foreign is never loaded. A cache that cannot be writte
 fails, leaves the Function on the virtual machine with a warning.
 
 Flags: ``-O3``, which vectorises the loops between kernels (the same bits as ``-O2``), with
-gcc's combiner limited to pairs of instructions (its search over three and four takes a third of
-the build of the long straight-line kernels and gives no faster code; the same bits);
+gcc's combiner limited to pairs of instructions (its search over three and four took over a third
+of gcc's time on the long straight-line kernels and gave no faster code; the same bits);
 ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``; ``-fno-math-errno``, which lets
 it inline ``sqrt`` in vector code; ``-fno-semantic-interposition -fno-plt``: CasADi's helpers
 (``casadi_sq``, ``casadi_fmax``, ...) are global functions of the library, which ``-fPIC`` code
@@ -231,9 +231,9 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
                   load: Callable[[Path], T | None],
                   headers: dict[str, str] | None = None) -> tuple[T | None, str | None]:
     """``load`` of the cached library built from C ``code`` with ``flags`` (retried with the
-    portable ``-O2``), building it first if needed; (None, the error) when that fails, (None,
-    None) when there is no C compiler. ``headers`` (file name → text) are written beside the
-    source for its ``#include "..."`` lines, and are part of the cache key.
+    portable ``-O2``, with a warning), building it first if needed; (None, the error) when that
+    fails, (None, None) when there is no C compiler. ``headers`` (file name → text) are written
+    beside the source for its ``#include "..."`` lines, and are part of the cache key.
 
     Safe to call from several threads: one library is built by one of them at a time (the
     others then load it), and every temporary file has a name of its own."""
@@ -244,7 +244,7 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
         directory = cache_dir()
     except OSError as exc:
         return None, f"cache directory unusable: {exc}"
-    error = None
+    error = failed = None  # the last error, and the first build's
     headers = headers or {}
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / f"{name}.c"
@@ -263,9 +263,14 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
                         _announce(name, len(code), attempt, directory)
                         error = _build(compiler, attempt, source, lib)
                         if error is not None:
+                            failed = failed or error
                             break
                     loaded = load(lib)
                     if loaded is not None:
+                        if attempt is not flags:
+                            warnings.warn(f"compiling {name} with {' '.join(flags)} failed, "
+                                          f"built with {' '.join(attempt)} instead (slower "
+                                          f"code): {failed}", RuntimeWarning, stacklevel=2)
                         return loaded, None
                     error = f"{lib} does not load as {name}"
                     _discard(lib)

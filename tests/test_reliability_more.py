@@ -159,7 +159,9 @@ def test_a_long_build_says_what_it_builds_and_about_how_long(tmp_path, monkeypat
 
 def test_a_build_of_minutes_is_announced_in_minutes(tmp_path, capsys):
     codegen._announce("big_kernel", 10_000_000, codegen.FAST_FLAGS, tmp_path)
-    assert "big_kernel (10.0 MB of C at -O3), about 12 min" in capsys.readouterr().err
+    minutes = 10 * codegen.SECONDS_PER_MB["-O3"] / 60
+    assert minutes > 2  # a size whose estimate is minutes
+    assert f"big_kernel (10.0 MB of C at -O3), about {minutes:.0f} min" in capsys.readouterr().err
 
 
 def test_a_mount_prefix_that_cannot_begin_a_urdf_name_is_named(tmp_path):

@@ -277,9 +277,9 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
     return None, error
 
 
-SECONDS_PER_MB = {"-O3": 60.0, "-O2": 65.0, "-O1": 30.0, "-Og": 20.0}
+SECONDS_PER_MB = {"-O3": 40.0, "-O2": 30.0, "-O1": 15.0, "-Og": 7.0}
 """gcc's time per MB of generated C on one core of an x86-64 server, by optimisation level
-(the rollout and scenario kernels: long straight-line functions)."""
+(the scenario evaluators at -O3, IPOPT's derivatives at -Og; other code builds faster)."""
 ANNOUNCE_SECONDS = 5.0  # builds expected to take longer are announced on stderr
 
 

@@ -21,7 +21,6 @@ import math
 import os
 import platform
 import socket
-import threading
 import traceback
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -36,6 +35,7 @@ from problems.analysis import Analysis
 from problems.define import from_table
 from trajopt import blas, cpu
 from trajopt import pinocchio_reference as ref
+from trajopt.codegen import CASADI_LOCK
 from trajopt.trajectory import Trajectory
 
 SOURCES = ("trajopt", "problems", "solvers", "experiments", "pyproject.toml")
@@ -45,19 +45,16 @@ ARRAYS = ("x", "t", "theta", "control_points", "tf")  # in the NPZ of every fini
 SPEC_FIELDS = ("scenario", "scenario_options", "solver", "solver_type", "solver_options",
                "seed")
 _kept: dict[str, object] = {}  # problems and solvers of this process, by key
-_keys: dict[str, threading.Lock] = {}
-_keys_lock = threading.Lock()
 
 
 def _once(key: str, make: Callable[[], object]) -> object:
     """``make()`` the first time ``key`` is asked for in this process, by one thread (the
-    threads of a Dask worker share it); later calls return that object."""
-    with _keys_lock:
-        lock = _keys.setdefault(key, threading.Lock())
-    with lock:
+    threads of a Dask worker share it), under CasADi's lock: building a problem or solver builds
+    CasADi graphs; later calls return that object."""
+    with CASADI_LOCK:
         if key not in _kept:
             _kept[key] = make()
-    return _kept[key]
+        return _kept[key]
 
 
 def problem_of(scenario: str, options: dict, threads: int | None = None):
@@ -82,12 +79,13 @@ def prepare(scenario: str, options: dict, ipopt: list[dict], jacobian: bool = Fa
     not compile the same code twice. An error is left to the runs, which fail with it and record
     it."""
     try:
-        problem = problem_of(scenario, options, threads)
-        problem.evaluate(problem.lower[None, :])
-        if jacobian and problem.has_jacobian:
-            problem.jacobian(problem.lower[None, :])
-        for settings in ipopt:
-            solvers.Ipopt(**settings).prepare(problem)
+        with CASADI_LOCK:  # the threads of a Dask worker build one scenario at a time
+            problem = problem_of(scenario, options, threads)
+            problem.evaluate(problem.lower[None, :])
+            if jacobian and problem.has_jacobian:
+                problem.jacobian(problem.lower[None, :])
+            for settings in ipopt:
+                solvers.Ipopt(**settings).prepare(problem)
     except Exception:  # noqa: BLE001 (each run of the scenario records the error)
         pass
 

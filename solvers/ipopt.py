@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import threading
 import time
 
 import casadi as ca
@@ -21,7 +20,7 @@ from problems.problem import Problem
 from solvers import options as opt
 from solvers.feasibility import best_index, violation
 from solvers.result import Result, judge
-from trajopt.codegen import DERIVATIVE_FLAGS, compile_functions
+from trajopt.codegen import CASADI_LOCK, DERIVATIVE_FLAGS, compile_functions
 
 DEFAULTS = {
     "hessian": "exact",
@@ -38,9 +37,10 @@ DEFAULTS = {
 }
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
 SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-_TURNS = threading.RLock()
+_TURNS = CASADI_LOCK
 """Held while an nlpsol is built or solves: IPOPT (its MUMPS) segfaults when two threads solve
-at once, and ``stats()`` reads the last call's memory, so solves in one process take turns."""
+at once, and ``stats()`` reads the last call's memory, so solves in one process take turns (the
+lock of every CasADi build, so that no build runs beside them either)."""
 
 
 class Ipopt:

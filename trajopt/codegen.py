@@ -59,6 +59,11 @@ FAST_FLAGS = ("-O3", "--param=max-combine-insns=2", "-ffinite-math-only", "-fno-
 PORTABLE_FLAGS = ("-O2", "-ffp-contract=off")  # fused multiply-adds are gcc's default on aarch64
 DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, built in 2/3 the time
 
+CASADI_LOCK = threading.RLock()
+"""Held in this process while CasADi builds, generates code from or loads a Function, and while
+IPOPT runs: CasADi's symbolic objects (reference counted, with caches) are not safe to build from
+two threads at once. Evaluating built Functions needs no lock."""
+
 T = TypeVar("T")
 _LIBRARIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Function → library
 
@@ -199,6 +204,12 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
     and a Hessian) are generated and compiled once: the IPOPT derivatives of ``dual_arm_reach``
     are 3.7 MB of C in one file against 5.0 MB in three.
     """
+    with CASADI_LOCK:
+        return _compile_functions(fns, flags, fallbacks)
+
+
+def _compile_functions(fns: list[ca.Function], flags: tuple[str, ...],
+                       fallbacks: list[ca.Function] | None) -> list[ca.Function]:
     fallen_back = list(fns if fallbacks is None else fallbacks)
     if find_compiler() is None:  # before generating megabytes of C for nothing
         warnings.warn("no C compiler found; CasADi functions run on the virtual machine "

@@ -37,10 +37,6 @@ DEFAULTS = {
 }
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
 SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-_TURNS = CASADI_LOCK
-"""Held while an nlpsol is built or solves: IPOPT (its MUMPS) segfaults when two threads solve
-at once, and ``stats()`` reads the last call's memory, so solves in one process take turns (the
-lock of every CasADi build, so that no build runs beside them either)."""
 
 
 class Ipopt:
@@ -94,7 +90,7 @@ class Ipopt:
     def _solver(self, problem: Problem) -> tuple:
         """The nlpsol of a problem, built once per problem object."""
         key = id(problem)
-        with _TURNS:
+        with CASADI_LOCK:  # a CasADi build
             if key not in self._solvers:
                 self._solvers[key] = self._build(problem, key)
         return self._solvers[key][1:]
@@ -177,7 +173,9 @@ class Ipopt:
         tf = problem.execution_time(x0)
         z0 = np.clip(nlp.to_z(x0, tf), nlp.lbz, nlp.ubz)
         t = time.perf_counter()
-        with _TURNS:
+        # solves take turns: IPOPT's MUMPS segfaults when two threads solve at once, and
+        # stats() reads the last call's memory
+        with CASADI_LOCK:
             sol = solver(x0=z0, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
             stats = solver.stats()
         trace = stats.get("iterations", {})

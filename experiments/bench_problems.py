@@ -119,16 +119,18 @@ def main(argv: list[str] | None = None) -> float:
                                                 PORTABLE_FLAGS), threads)
     scalar = BatchedFunction(compile_function(fast.evaluator), threads)
     casadi_map = BatchedFunction(fast.batched.fn, threads, use_pool=False)
+    XP = fast.batch_inputs(X)
     for other in (portable, scalar, casadi_map):
-        np.testing.assert_allclose(other(X)[0][:, 0], fast.evaluate(X)[0], rtol=1e-9)
+        np.testing.assert_allclose(other(*XP)[0][:, 0], fast.evaluate(X)[0], rtol=1e-9)
     counter = iter(range(10**9))
     label = f"compiled CasADi, batch of {args.batch}, {threads} threads"
     baseline = "Python loop over Pinocchio and coal"
     measured = rates({
         label: (lambda: fast.evaluate(X), args.batch),
-        f"the same, compiled with {' '.join(PORTABLE_FLAGS)}": (lambda: portable(X), args.batch),
-        "the same on CasADi's threaded map": (lambda: casadi_map(X), args.batch),
-        "the same, kernels without lanes": (lambda: scalar(X), args.batch),
+        f"the same, compiled with {' '.join(PORTABLE_FLAGS)}": (lambda: portable(*XP),
+                                                                args.batch),
+        "the same on CasADi's threaded map": (lambda: casadi_map(*XP), args.batch),
+        "the same, kernels without lanes": (lambda: scalar(*XP), args.batch),
         f"CasADi virtual machine, batch of {args.batch}": (lambda: vm.evaluate(X), args.batch),
         baseline: (lambda: pinocchio_evaluation(fast, geom, X[next(counter) % args.batch]), 1)},
         args.seconds)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 
 import casadi as ca
 import numpy as np
@@ -22,7 +23,9 @@ class NLP:
 
     ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` and t_f
     matters (the NLP treats t_f as a variable with smooth limit conditions, SPEC §3). ``f`` is
-    the formulation's cost over the transcription's ``objective_scale()``.
+    the formulation's cost, scaled for the solver. ``p`` holds the problem's numbers (the
+    task's, for a scenario) as parameters of f and g, with the values ``p_value``: NLPs that
+    differ only in them share their compiled derivatives.
     """
 
     z: ca.MX
@@ -31,6 +34,8 @@ class NLP:
     lbz: np.ndarray
     ubz: np.ndarray
     n_var: int  # size of the problem's x
+    p: ca.MX = dataclass_field(default_factory=lambda: ca.MX.sym("p", 0))
+    p_value: np.ndarray = dataclass_field(default_factory=lambda: np.zeros(0))
 
     def to_z(self, x: np.ndarray, tf: float | None) -> np.ndarray:
         """NLP variables for a problem point x executed in tf seconds."""

@@ -42,6 +42,9 @@ class ScenarioProblem(Problem):
         transcription: the :class:`~problems.transcription.BezierShooting` of the statement;
             its ``model``, ``bezier``, ``rollout_model``, ``clearance``, ``pair_names``,
             ``function`` and ``evaluator`` are also attributes of the problem.
+        parameters: the task's numbers, the last input p of ``function`` and ``evaluator``
+            (:class:`~problems.parameters.Parameters`): a problem of the same structure runs
+            the same compiled code.
     """
 
     def __init__(self, scenario: Scenario, **options) -> None:
@@ -55,6 +58,7 @@ class ScenarioProblem(Problem):
         self.clearance, self.pair_names = tr.clearance, tr.pair_names
         self.function, self.evaluator = tr.function, tr.evaluator
         self.term_names, self.n_task_rows, self.n_con = tr.term_names, tr.n_task_rows, tr.n_con
+        self.parameters = tr.parameters
         self.lower, self.upper = self.bezier.lower_bounds, self.bezier.upper_bounds
         self._batched: BatchedFunction | None = None
         self._batched_jacobian: BatchedFunction | None = None
@@ -63,8 +67,8 @@ class ScenarioProblem(Problem):
 
     @property
     def batched(self) -> BatchedFunction:
-        """:attr:`evaluator` (x → F, G, terms; t_f by the time mode, hull rows appended) mapped
-        over batches: generated C with the kernels on SIMD lanes
+        """:attr:`evaluator` ((x, p) → F, G, terms; t_f by the time mode, hull rows appended)
+        mapped over batches: generated C with the kernels on SIMD lanes
         (:meth:`~problems.transcription.BezierShooting.lane_evaluator`) unless the option
         ``compiled`` is False."""
         if self._batched is None:
@@ -76,8 +80,13 @@ class ScenarioProblem(Problem):
             self._batched = BatchedFunction(fn, self.options.threads)
         return self._batched
 
+    def batch_inputs(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The inputs of :attr:`evaluator` and :attr:`batched` for the batch X (m, n_var): X
+        and the task's numbers p, one row per point."""
+        return X, np.broadcast_to(self.parameters.values, (len(X), len(self.parameters.values)))
+
     def _evaluate_all(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        F, G, T = self.batched(X)
+        F, G, T = self.batched(*self.batch_inputs(X))
         return F[:, 0], G, T
 
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +106,7 @@ class ScenarioProblem(Problem):
             fn = self.transcription.jacobian_function()
             fn = compile_function(fn, DERIVATIVE_FLAGS) if self.options.compiled else fn
             self._batched_jacobian = BatchedFunction(fn, self.options.threads)
-        dF, dG = self._batched_jacobian(X)
+        dF, dG = self._batched_jacobian(*self.batch_inputs(X))
         return dF, dG.reshape(len(X), self.n_var, self.n_con).transpose(0, 2, 1)
 
     def nlp(self) -> NLP:

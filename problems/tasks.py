@@ -1,6 +1,9 @@
 """Tasks: the end-effector frames each arm must reach at t_f, in Σ_I (SPEC §4).
 
-``frames(tf)`` works on numbers and on CasADi symbols, so a task tied to clock time (the tumbling
+A task is a kind of goal (``kind``: poses, or a tumbling target) and its numbers
+(:meth:`numbers`: named float vectors). The compiled code takes the numbers as inputs and builds
+the frames from them with the kind's ``frames_of``, which works on numbers and on CasADi symbols
+alike: a new goal of the same kind reuses the code, and a task tied to clock time (the tumbling
 target) differentiates through t_f like every other term.
 """
 
@@ -23,6 +26,24 @@ class Frame:
     vel: ca.DM | ca.MX | None = None
 
 
+def pose_numbers(positions: list[np.ndarray], rotations: list[np.ndarray]
+                 ) -> dict[str, np.ndarray]:
+    """``goal_pos`` (3 per arm, m, Σ_I) and ``goal_rot`` (9 per arm: each rotation matrix
+    column-major, end effector → Σ_I) of one goal pose per arm."""
+    return {"goal_pos": np.concatenate([np.asarray(p, dtype=float).ravel() for p in positions]),
+            "goal_rot": np.concatenate([np.asarray(r, dtype=float).ravel(order="F")
+                                        for r in rotations])}
+
+
+def pose_frames(numbers: dict, n_arms: int, tf) -> list[Frame]:
+    """The goal frames of :func:`pose_numbers` (numbers or CasADi symbols; independent of
+    ``tf``)."""
+    pos, rot = (ca.DM(v) if isinstance(v, np.ndarray) else v
+                for v in (numbers["goal_pos"], numbers["goal_rot"]))
+    return [Frame(pos[3 * a:3 * a + 3], ca.reshape(rot[9 * a:9 * a + 9], 3, 3))
+            for a in range(n_arms)]
+
+
 @dataclass(frozen=True)
 class StaticTargets:
     """Targets at the end-effector poses that fixed-base FK gives at θ* (base at the origin).
@@ -34,12 +55,19 @@ class StaticTargets:
     theta_star: np.ndarray
 
     moving = False
+    kind = "poses"
+
+    def numbers(self, model: FreeFloatingModel) -> dict[str, np.ndarray]:
+        """The goal poses (:func:`pose_numbers`) that fixed-base FK gives at θ*."""
+        pos, rot = (np.array(a) for a in model.ee_poses(self.theta_star))
+        return pose_numbers([pos[:, a] for a in range(model.n_arms)],
+                            [rot[:, 3 * a:3 * a + 3] for a in range(model.n_arms)])
 
     def frames(self, model: FreeFloatingModel, tf) -> list[Frame]:
         """One goal frame per arm (independent of ``tf``)."""
-        pos, rot = (np.array(a) for a in model.ee_poses(self.theta_star))
-        return [Frame(ca.DM(pos[:, a]), ca.DM(rot[:, 3 * a:3 * a + 3]))
-                for a in range(model.n_arms)]
+        return pose_frames(self.numbers(model), model.n_arms, tf)
+
+    frames_of = staticmethod(pose_frames)
 
 
 @dataclass(frozen=True)
@@ -81,10 +109,17 @@ class PoseTargets:
     poses: tuple[Pose, ...]
 
     moving = False
+    kind = "poses"
+
+    def numbers(self, model: FreeFloatingModel) -> dict[str, np.ndarray]:
+        """The poses as :func:`pose_numbers`."""
+        return pose_numbers([p.position for p in self.poses], [p.rotation for p in self.poses])
 
     def frames(self, model: FreeFloatingModel, tf) -> list[Frame]:
         """One goal frame per arm (independent of ``tf``)."""
-        return [Frame(ca.DM(p.position), ca.DM(p.rotation)) for p in self.poses]
+        return pose_frames(self.numbers(model), model.n_arms, tf)
+
+    frames_of = staticmethod(pose_frames)
 
 
 def rot_x(angle) -> ca.MX | ca.DM:
@@ -112,21 +147,36 @@ class TumblingTarget:
     half_size: float
 
     moving = True
+    kind = "tumbling"
 
     def rotation(self, t) -> ca.MX | ca.DM:
         """Target orientation at time t (s), target → Σ_I; the axes start along Σ_I."""
         return rot_x(self.spin_rate * t)
 
-    def frames(self, model: FreeFloatingModel, tf) -> list[Frame]:
-        """Each arm's grasp frame at time ``tf``: pose and the grasp point's linear velocity."""
+    def numbers(self, model: FreeFloatingModel) -> dict[str, np.ndarray]:
+        """``center`` (m), ``spin_rate`` (rad/s), ``grasps`` (3 per arm, m, target frame) and
+        ``grasp_rot`` (column-major)."""
         if len(self.grasps) != model.n_arms:
             raise ValueError(f"the target has {len(self.grasps)} grasp frames for "
                              f"{model.n_arms} arms")
-        rot = self.rotation(tf)
-        spin = ca.DM([self.spin_rate, 0.0, 0.0])
+        return {"center": np.array(self.center, dtype=float),
+                "spin_rate": np.array([self.spin_rate], dtype=float),
+                "grasps": np.array(self.grasps, dtype=float).ravel(),
+                "grasp_rot": np.array(self.grasp_rot, dtype=float).ravel(order="F")}
+
+    def frames(self, model: FreeFloatingModel, tf) -> list[Frame]:
+        """Each arm's grasp frame at time ``tf``: pose and the grasp point's linear velocity."""
+        return self.frames_of(self.numbers(model), model.n_arms, tf)
+
+    @staticmethod
+    def frames_of(numbers: dict, n_arms: int, tf) -> list[Frame]:
+        """The grasp frames at time ``tf`` from :meth:`numbers` (numbers or CasADi symbols)."""
+        v = {k: ca.DM(x) if isinstance(x, np.ndarray) else x for k, x in numbers.items()}
+        rot = rot_x(v["spin_rate"] * tf)
+        spin = ca.vertcat(v["spin_rate"], 0.0, 0.0)
         out = []
-        for g in self.grasps:
-            arm = rot @ ca.DM(g)
-            out.append(Frame(ca.DM(self.center) + arm, rot @ ca.DM(self.grasp_rot),
+        for a in range(n_arms):
+            arm = rot @ v["grasps"][3 * a:3 * a + 3]
+            out.append(Frame(v["center"] + arm, rot @ ca.reshape(v["grasp_rot"], 3, 3),
                              ca.cross(spin, arm)))
         return out

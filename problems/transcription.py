@@ -5,7 +5,8 @@ conditions, t_f mode); the base attitude is rolled out in normalised time
 (:class:`~trajopt.rollout.Rollout`, N steps); clearances are checked at ``check_times`` evenly
 spaced times; Φ_int is a quadrature over the rollout's samples. Every term is one CasADi expression,
 built once: the batched ``evaluate`` and the NLP view both come from
-:attr:`BezierShooting.function`.
+:attr:`BezierShooting.function`. Every number of the task is an input p of these functions
+(:mod:`problems.parameters`), so their code depends on the structure of the task alone.
 
 Constraint rows (G ≤ 0, dimensionless), in order:
 
@@ -18,16 +19,15 @@ Constraint rows (G ≤ 0, dimensionless), in order:
 
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from problems.options import DEG, Options
+from problems.options import Options
+from problems.parameters import Parameters, task_numbers
 from problems.problem import NLP
 from problems.statement import Scenario
-from trajopt.bezier import BezierJoints, derivative_basis
+from trajopt.bezier import BezierJoints, CurveNumbers, derivative_basis
 from trajopt.distance import capsule_pairs, segment_box, segment_segment
 from trajopt.files import identifier
 from trajopt.kinematics import FreeFloatingModel
@@ -37,8 +37,6 @@ from trajopt.rollout import Rollout
 from trajopt.spatial import quat_to_rotation
 
 CLEARANCE_SCALE = 0.05  # m, divisor of the clearance rows
-OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 100.0}  # of the penalty cost
-NLP_OBJECTIVE_SCALES = {"phi_int": DEG**2, "tf": 1.0}  # of the constrained NLP's cost
 ATTITUDE_EPS = 1e-30  # keeps δφ = 2 atan2(‖q_v‖, q_w) differentiable at q_v = 0
 
 
@@ -47,9 +45,10 @@ class BezierShooting:
 
     Attributes:
         model, bezier, rollout_model: the kinematic model, the curve and the attitude rollout.
+        parameters: the task's numbers (:class:`~problems.parameters.Parameters`); p below.
         clearance: θ → clearances (m) of the checked pairs (:attr:`pair_names`); None without.
-        function: (x, t_f) → F, G (task and clearance rows), terms.
-        evaluator: x → F, G (with the hull rows), terms, t_f by the time mode: what
+        function: (x, t_f, p) → F, G (task and clearance rows), terms.
+        evaluator: (x, p) → F, G (with the hull rows), terms, t_f by the time mode: what
             ``evaluate`` computes.
         n_con, term_names, n_task_rows: sizes and names of those outputs.
     """
@@ -63,22 +62,29 @@ class BezierShooting:
                                    tf_mode=opts.tf_mode, tf=opts.tf, t_min=opts.t_min,
                                    tf_bounds=opts.tf_bounds)
         self.rollout_model = Rollout(self.model, opts.degree, opts.steps, opts.threads)
+        numbers = task_numbers(scenario, self.model, opts)
         self.clearance = self._clearance_kernel()
+        self.samples = self._samples()
+        numbers.update(self._derived_numbers(numbers))
+        self.parameters = Parameters(numbers)
+        sym = self.parameters.symbols
+        self.curve = CurveNumbers(sym["theta0"], sym.get("tf"), sym.get("t_min"))
         self.function, self.evaluator = self._functions(plain_map)
         self.n_con = int(self.evaluator.numel_out(1))
 
     def _functions(self, mapped: Mapper) -> tuple[ca.Function, ca.Function]:
-        """:attr:`function` and :attr:`evaluator`, with the kernels mapped by ``mapped``."""
-        name = identifier(self.scenario.name)
-        x, tf = ca.MX.sym("x", self.bezier.n_var), ca.MX.sym("tf")
+        """:attr:`function` and :attr:`evaluator`, with the kernels mapped by ``mapped``.
+        Named after the robot: the code depends on the task's structure, not its name."""
+        name = identifier(self.robot.name)
+        x, tf, p = ca.MX.sym("x", self.bezier.n_var), ca.MX.sym("tf"), self.parameters.symbol
         f, g, terms = self.expressions(x, tf, mapped)
-        function = ca.Function(f"scenario_{name}", [x, tf], [f, g, terms], ["x", "tf"],
+        function = ca.Function(f"scenario_{name}", [x, tf, p], [f, g, terms], ["x", "tf", "p"],
                                ["F", "G", "terms"])
-        tf_x = self.bezier.execution_time(x)  # one t_f for the terms and the hull rows
-        f, g, terms = function(x, tf_x)
-        hull = self.bezier.hull_conditions(x, tf=tf_x)
-        evaluator = ca.Function(f"evaluate_{name}", [x], [f, ca.vertcat(g, hull), terms],
-                                ["x"], ["F", "G", "terms"])
+        tf_x = self.bezier.execution_time(x, self.curve)  # one t_f for the terms and the hull
+        f, g, terms = function(x, tf_x, p)
+        hull = self.bezier.hull_conditions(x, tf=tf_x, numbers=self.curve)
+        evaluator = ca.Function(f"evaluate_{name}", [x, p], [f, ca.vertcat(g, hull), terms],
+                                ["x", "p"], ["F", "G", "terms"])
         return function, evaluator
 
     def lane_evaluator(self) -> ca.Function:
@@ -89,19 +95,37 @@ class BezierShooting:
         return self._functions(lane_map_or_map)[1]
 
     def jacobian_function(self) -> ca.Function:
-        """x → ∂F/∂x (1, n_var) and ∂G/∂x (n_con, n_var), dense, of :attr:`evaluator` (hull
-        rows included): exact, by CasADi's algorithmic differentiation of the same
+        """(x, p) → ∂F/∂x (1, n_var) and ∂G/∂x (n_con, n_var), dense, of :attr:`evaluator`
+        (hull rows included): exact, by CasADi's algorithmic differentiation of the same
         expressions."""
-        x = ca.MX.sym("x", self.bezier.n_var)
-        f, g, _ = self.evaluator(x)
-        return ca.Function(f"jacobian_{identifier(self.scenario.name)}", [x],
+        x, p = ca.MX.sym("x", self.bezier.n_var), ca.MX.sym("p", len(self.parameters.values))
+        f, g, _ = self.evaluator(x, p)
+        return ca.Function(f"jacobian_{identifier(self.robot.name)}", [x, p],
                            [ca.densify(ca.jacobian(f, x)), ca.densify(ca.jacobian(g, x))],
-                           ["x"], ["dF", "dG"])
+                           ["x", "p"], ["dF", "dG"])
+
+    def _samples(self) -> list[tuple[np.ndarray, int]]:
+        """(τ, order) of the curve's samples: θ and dθ/dτ at the rollout's Gauss nodes, θ at the
+        check times after τ = 0 (θ(0) = θ₀ is not a variable)."""
+        gauss = self.rollout_model.gauss
+        check = np.linspace(0.0, 1.0, self.options.check_times)[1:]
+        return [(gauss, 0), (gauss, 1), *[(check, 0)] * (self.clearance is not None)]
+
+    def _derived_numbers(self, numbers: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Numbers that follow from the task's alone, computed here rather than in the compiled
+        code (whose derivatives would visit them): θ₀'s part of the curve samples
+        (``sample_offsets``) and the clearances at θ₀ (``start_clearance``, m)."""
+        out = {"sample_offsets": self.bezier.sample_offsets(*self.samples)}
+        if self.clearance is not None:
+            out["start_clearance"] = np.array(self.clearance(numbers["theta0"])).ravel()
+        return out
 
     def _clearance_kernel(self) -> ca.Function | None:
         """θ → capsule clearances (m) of the pairs of :func:`~trajopt.distance.capsule_pairs`.
 
         Link k of an arm is the segment from its joint to the next joint (or the end effector).
+        The capsule radius and the base box are constants of the kernel, like the robot's own
+        geometry: as inputs, the derivatives IPOPT calls grew by a tenth.
         """
         links = self.scenario.capsule_links
         self.pair_names: list[str] = []
@@ -134,41 +158,38 @@ class BezierShooting:
         terms (in the order of :attr:`term_names`) of x executed in tf seconds; ``mapped``
         maps the ω_b and clearance kernels (:class:`~trajopt.lanes.Mapper`)."""
         opts, sc, bz = self.options, self.scenario, self.bezier
-        p = bz.control_points(x)
-        check = np.linspace(0.0, 1.0, opts.check_times)[1:]  # θ(0) = θ₀ is not a variable
-        gauss = self.rollout_model.gauss
-        samples = bz.sample_kernel((gauss, 0), (gauss, 1),
-                                   *[(check, 0)] * (self.clearance is not None))(x)
+        num = self.parameters.symbols
+        p = bz.control_points(x, self.curve)
+        samples = bz.sample_kernel(*self.samples)(x, num["sample_offsets"])
         att = self.rollout_model.attitude(p, nodes=samples[:2], mapped=mapped)
         theta_f, quat_f = p[:, -1], att["quat"][:, -1]
         _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
         terms: dict[str, ca.MX] = {}
         rows: list[ca.MX] = []  # constrained-formulation task rows
         residuals: list[ca.MX] = []  # penalty-formulation squared normalised errors
-        goals = sc.task.frames(self.model, tf)
+        goals = sc.task.frames_of(num, self.model.n_arms, tf)
         if sc.task.moving:
             j_g = self.model.generalized_jacobian(theta_f)
             rate_f = ca.mtimes(p, ca.DM(derivative_basis(opts.degree, 1.0, 1))) / tf
             rot_b = quat_to_rotation(quat_f)
-        sin_half = math.sin(opts.orientation_tol / 2)
         for a, (arm, goal) in enumerate(zip(self.robot.arms, goals, strict=True)):
             dp = ee_pos[3 * a:3 * a + 3] - goal.pos
             terms[f"e_p_{arm.name}"] = ca.norm_2(dp)
-            pos_sq = ca.sumsqr(dp) / opts.position_tol**2
+            pos_sq = ca.sumsqr(dp) / num["position_tol_sq"]
             rows.append(pos_sq - 1)
             residuals.append(pos_sq)
             if sc.orientation:
                 rot = ca.reshape(ee_rot[9 * a:9 * a + 9], 3, 3).T
                 frob = ca.sumsqr(rot - goal.rot)
                 terms[f"e_o_{arm.name}"] = 2 * ca.asin(ca.fmin(1, ca.sqrt(frob / 8)))
-                rot_sq = frob / (8 * sin_half**2)
+                rot_sq = frob / num["orientation_scale"]
                 rows.append(rot_sq - 1)
                 residuals.append(rot_sq)
             if sc.task.moving:
                 v_e = rot_b @ (j_g[6 * a:6 * a + 3, :] @ rate_f)
                 dv = v_e - goal.vel
                 terms[f"e_v_{arm.name}"] = ca.norm_2(dv)
-                vel_sq = ca.sumsqr(dv) / opts.velocity_tol**2
+                vel_sq = ca.sumsqr(dv) / num["velocity_tol_sq"]
                 rows.append(vel_sq - 1)
                 residuals.append(vel_sq)
         quat = att["quat"]
@@ -177,15 +198,15 @@ class BezierShooting:
         terms["phi_f"] = delta[-1]
         terms["phi_max"] = ca.mmax(delta)
         if sc.reactionless:
-            excess = terms["phi_f"] / opts.phi_f_max - 1
+            excess = terms["phi_f"] / num["phi_f_max"] - 1
             rows.append(excess)
             residuals.append(ca.fmax(excess, 0) ** 2)
         collision: list[ca.MX] = []
         if self.clearance is not None:
-            start = self.clearance(sc.theta0)
-            clear = ca.horzcat(start, mapped(self.clearance, len(check))(samples[2]))
+            later = mapped(self.clearance, samples[2].shape[1])(samples[2])
+            clear = ca.horzcat(num["start_clearance"], later)
             terms["d_min"] = ca.mmin(clear)
-            collision.append(ca.vec((opts.d_safe - clear) / CLEARANCE_SCALE))
+            collision.append(ca.vec((num["d_safe"] - clear) / CLEARANCE_SCALE))
         nodes, weights = leggauss(opts.degree)
         acc = ca.mtimes(p, ca.DM(derivative_basis(opts.degree, (nodes + 1) / 2, 2)))
         terms["effort"] = ca.mtimes(ca.sum1(acc**2), ca.DM(weights / 2)) / tf**3
@@ -194,8 +215,7 @@ class BezierShooting:
         if opts.formulation == "constrained":
             f, g = objective, ca.vertcat(*rows, *collision)
         else:
-            scale = opts.objective_scale or OBJECTIVE_SCALES[sc.objective]
-            f = objective / scale + opts.penalty_weight * sum(residuals)
+            f = objective / num["objective_scale"] + num["penalty_weight"] * sum(residuals)
             g = ca.vertcat(*collision)
         self.term_names = list(terms)
         self.n_task_rows = len(rows) if opts.formulation == "constrained" else 0
@@ -208,30 +228,30 @@ class BezierShooting:
         it; otherwise it would only be a slack of the velocity and acceleration rows (which the
         rule meets by construction) with no curvature, so the NLP leaves t_f and those rows out
         (x carries no t_f in this mode: the point that ``evaluate`` sees is the same).
+
+        The cost is divided by ``nlp_scale`` in the constrained formulation (the objective in
+        (1°)²: Φ_int in rad² is ~1e-4 where IPOPT's tolerance is 1e-8; or in s); the penalty
+        cost is scaled already. The task's numbers are the NLP's parameters.
         """
-        bz = self.bezier
-        n_var = bz.n_var
-        rule = bz.tf_mode == "rule"
-        x, tf = ca.MX.sym("x", n_var), ca.MX.sym("tf")
-        f, g, _ = self.function(x, tf if rule else bz.execution_time(x))
-        hull = bz.hull_conditions(x, tf=tf if rule else None)
-        timed = rule and ca.depends_on(ca.vertcat(f, g), tf)
-        if rule and not timed:
-            hull = hull[[i for i, d in enumerate(ca.which_depends(hull, tf, 1, True)) if not d]]
-        terms = ca.Function("nlp_terms", [x, tf], [f / self.objective_scale(),
-                                                   ca.vertcat(g, hull)])
+        bz, num = self.bezier, self.parameters.symbols
+        n_var, rule = bz.n_var, bz.tf_mode == "rule"
         lbz, ubz = bz.lower_bounds, bz.upper_bounds
+        x, tf, p = ca.MX.sym("x", n_var), ca.MX.sym("tf"), self.parameters.symbol
+        # the expressions themselves, not a call of :attr:`function`, inside one Function
+        # of (x, t_f, p): through the nested call CasADi differentiated the clearances once
+        # more, and without the Function it differentiates a graph three times the size
+        f, g, _ = self.expressions(x, tf if rule else bz.execution_time(x, self.curve))
+        hull = bz.hull_conditions(x, tf=tf if rule else None, numbers=self.curve)
+        timed = rule and ca.depends_on(ca.vertcat(f, g), tf)
+        if rule and not timed:  # the rule meets the velocity and acceleration rows
+            hull = hull[[i for i, d in enumerate(ca.which_depends(hull, tf, 1, True)) if not d]]
+        cost = f / num["nlp_scale"] if "nlp_scale" in num else f
+        terms = ca.Function("nlp_terms", [x, tf, p], [cost, ca.vertcat(g, hull)])
+        values = self.parameters.values
         if not timed:  # f and g do not depend on t_f: pass the rule's, as evaluate does
-            return NLP(x, *terms(x, bz.execution_time(x)), lbz, ubz, n_var)
+            return NLP(x, *terms(x, bz.execution_time(x, self.curve), p), lbz, ubz, n_var, p,
+                       values)
         z = ca.MX.sym("z", n_var + 1)
         lbz = np.append(lbz, self.options.t_min)
         ubz = np.append(ubz, self.options.tf_bounds[1])
-        return NLP(z, *terms(z[:n_var], z[n_var]), lbz, ubz, n_var)
-
-    def objective_scale(self) -> float:
-        """Divisor of the NLP's cost: in the constrained formulation the objective in (1°)²
-        (Φ_int in rad² is ~1e-4 where IPOPT's tolerance is 1e-8) or in s; 1 for the penalty
-        cost, which is scaled already."""
-        if self.options.formulation == "penalty":
-            return 1.0
-        return self.options.objective_scale or NLP_OBJECTIVE_SCALES[self.scenario.objective]
+        return NLP(z, *terms(z[:n_var], z[n_var], p), lbz, ubz, n_var, p, values)

@@ -118,8 +118,9 @@ class Ipopt:
         # one direction per derivative sweep: each map'd SX kernel then has one forward and
         # one forward-over-adjoint derivative, where four directions (CasADi's default 64
         # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
-        oracle = ca.Function("nlp", [nlp.z, ca.MX.sym("p", 0)], [nlp.f, nlp.g],
-                             ["x", "p"], ["f", "g"], {"max_num_dir": 1})
+        # the task's numbers are the parameters p: NLPs of one structure share their code
+        oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"], ["f", "g"],
+                             {"max_num_dir": 1})
         settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
         solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
         if o["compiled"]:
@@ -176,7 +177,7 @@ class Ipopt:
         # solves take turns: IPOPT's MUMPS segfaults when two threads solve at once, and
         # stats() reads the last call's memory
         with CASADI_LOCK:
-            sol = solver(x0=z0, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
+            sol = solver(x0=z0, p=nlp.p_value, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
             stats = solver.stats()
         trace = stats.get("iterations", {})
         x = np.clip(nlp.from_z(np.array(sol["x"]).ravel()), problem.lower, problem.upper)

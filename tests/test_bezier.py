@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import bezier, large_motion, robot, theta0
 
-from trajopt.bezier import BezierJoints, bernstein, derivative_basis
+from trajopt.bezier import BezierJoints, CurveNumbers, bernstein, derivative_basis
 
 
 def test_decision_vector_sizes():
@@ -132,12 +132,41 @@ def test_symbolic_and_numeric_maps_agree(end, rng):
     np.testing.assert_allclose(g_sym.ravel(), bz.hull_conditions(x), atol=1e-12)
 
 
+@pytest.mark.parametrize(("end", "tf_mode"), [("rest", "rule"), ("velocity", "fixed"),
+                                              ("free", "variable")])
+def test_symbolic_task_numbers_give_the_family_of_those_numbers(end, tf_mode, rng):
+    """Expressions with θ₀, t_f and t_min as symbols, given another task's numbers, are that
+    task's family: control points, execution time, hull rows and sample offsets."""
+    r = robot("dasr7")
+    start = np.clip(theta0("dasr7") + rng.uniform(-0.3, 0.3, r.n_joints), r.lower, r.upper)
+    times = {"tf": 40.0} if tf_mode == "fixed" else {}
+    built = BezierJoints(theta0("dasr7"), r.lower, r.upper, r.vel_limit, r.acc_limit, end=end,
+                         tf_mode=tf_mode, t_min=2.0, **times)
+    other = BezierJoints(start, r.lower, r.upper, r.vel_limit, r.acc_limit, end=end,
+                         tf_mode=tf_mode, t_min=3.0, **({"tf": 55.0} if times else {}))
+    sym = CurveNumbers(ca.MX.sym("theta0", r.n_joints), ca.MX.sym("tf"), ca.MX.sym("t_min"))
+    x = ca.MX.sym("x", built.n_var)
+    f = ca.Function("f", [x, sym.theta0, sym.tf, sym.t_min],
+                    [built.control_points(x, sym), built.execution_time(x, sym),
+                     built.hull_conditions(x, numbers=sym)])
+    tau = [(np.linspace(0.0, 1.0, 9), 0), (np.linspace(0.0, 1.0, 5), 1)]
+    np.testing.assert_array_equal(built.sample_offsets(*tau, theta0=start),
+                                  other.sample_offsets(*tau))
+    for point in rng.uniform(other.lower_bounds, other.upper_bounds, (5, other.n_var)):
+        p, tf, g = (np.array(v) for v in f(point, start, 55.0, 3.0))
+        np.testing.assert_allclose(p, other.control_points(point), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(tf.item(), other.execution_time(point[None])[0], rtol=1e-15)
+        np.testing.assert_allclose(g.ravel(), other.hull_conditions(point[None])[0],
+                                   rtol=1e-13, atol=1e-13)
+
+
 @pytest.mark.parametrize("end", ["rest", "velocity", "free"])
 def test_sample_kernel_is_the_curve_and_its_derivatives(end, rng):
     bz = bezier("dasr7", end=end, tf_mode="variable")
     x = rng.uniform(bz.lower_bounds, bz.upper_bounds)
     tau = np.concatenate([[0.0, 1.0], rng.uniform(0.0, 1.0, 9)])
-    outputs = bz.sample_kernel((tau, 0), (tau[::-1], 1), (tau, 2))(x)
+    samples = [(tau, 0), (tau[::-1], 1), (tau, 2)]
+    outputs = bz.sample_kernel(*samples)(x, bz.sample_offsets(*samples))
     p = bz.control_points(x)
     for out, (times, order) in zip(outputs, [(tau, 0), (tau[::-1], 1), (tau, 2)], strict=True):
         expected = p @ derivative_basis(bz.degree, times, order)
@@ -149,11 +178,12 @@ def test_sample_kernel_gives_the_bits_of_its_scalar_expansion(end, rng):
     """The kernel is one sparse product (MX); expanded to scalar expressions (SX, as the kernel
     was written before) it gives the same numbers bit for bit."""
     bz = bezier("dasr7", end=end, tf_mode="variable")
-    kernel = bz.sample_kernel((np.linspace(0.0, 1.0, 13), 0), (np.linspace(0.0, 1.0, 7), 1))
+    samples = [(np.linspace(0.0, 1.0, 13), 0), (np.linspace(0.0, 1.0, 7), 1)]
+    kernel, offsets = bz.sample_kernel(*samples), bz.sample_offsets(*samples)
     assert kernel.is_a("MXFunction")
     scalar = kernel.expand()
     for x in rng.uniform(bz.lower_bounds, bz.upper_bounds, (20, bz.n_var)):
-        for a, b in zip(kernel(x), scalar(x), strict=True):
+        for a, b in zip(kernel(x, offsets), scalar(x, offsets), strict=True):
             assert np.array_equal(np.array(a), np.array(b))
 
 

@@ -18,17 +18,17 @@ OPTIMUM = Path(__file__).resolve().parents[1] / "results" / "planar_reach_optimu
 def test_nlp_derivatives_match_finite_differences():
     p = problems.get("dual_arm_reach")
     nlp = p.nlp()
-    grad = ca.Function("nlp_derivatives", [nlp.z],
+    grad = ca.Function("nlp_derivatives", [nlp.z, nlp.p],
                        [nlp.f, nlp.g, ca.gradient(nlp.f, nlp.z), ca.jacobian(nlp.g, nlp.z)])
     rng = np.random.default_rng(5)
     x = np.clip(p.default_guess() + rng.normal(size=p.n_var) * 0.05, p.lower, p.upper)
     z = nlp.to_z(x, p.execution_time(x) * 1.2)
-    _, _, g_f, j_g = (np.array(a) for a in grad(z))
+    _, _, g_f, j_g = (np.array(a) for a in grad(z, nlp.p_value))
     h = 1e-6
     for i in rng.choice(z.size, size=10, replace=False):
         step = np.zeros(z.size)
         step[i] = h
-        plus, minus = grad(z + step), grad(z - step)
+        plus, minus = grad(z + step, nlp.p_value), grad(z - step, nlp.p_value)
         fd_f = (float(plus[0]) - float(minus[0])) / (2 * h)
         fd_g = (np.array(plus[1]) - np.array(minus[1])).ravel() / (2 * h)
         assert g_f[i, 0] == pytest.approx(fd_f, rel=1e-5, abs=1e-9)
@@ -48,7 +48,8 @@ def test_compiled_derivatives_match_the_virtual_machine():
     for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
         fast, slow = compiled.get_function(name), vm.get_function(name)
         assert fast.is_a("External") and not slow.is_a("External")
-        args = [z if fast.name_in(i) == "x" else rng.normal(size=fast.sparsity_in(i).shape)
+        given = {"x": z, "p": nlp.p_value}
+        args = [given.get(fast.name_in(i), rng.normal(size=fast.sparsity_in(i).shape))
                 for i in range(fast.n_in())]
         for a, b in zip(fast.call(args), slow.call(args), strict=True):
             a, b = np.array(a), np.array(b)

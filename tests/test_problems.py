@@ -190,10 +190,10 @@ def test_nlp_view_matches_evaluate(rng, name, extra):
     p = problem(name)
     nlp = p.nlp()
     assert nlp.z.numel() == p.n_var + extra
-    fg = ca.Function("fg", [nlp.z], [nlp.f, nlp.g])
+    fg = ca.Function("fg", [nlp.z, nlp.p], [nlp.f, nlp.g])
     x = random_points(p, 1, rng)[0]
     z = nlp.to_z(x, p.execution_time(x))
-    f, g = (np.array(v).ravel() for v in fg(z))
+    f, g = (np.array(v).ravel() for v in fg(z, nlp.p_value))
     F, G = p.evaluate(x)
     scale = {"phi_int": math.radians(1.0) ** 2, "tf": 1.0}[p.scenario.objective]
     assert f[0] == pytest.approx(F[0] / scale, rel=1e-9)

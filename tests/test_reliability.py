@@ -203,7 +203,7 @@ def test_sweep_with_a_truncated_scenario_kernel_rebuilds_it_and_completes(tmp_pa
     first = trajopt("run", str(path), "--out", str(tmp_path / "a"), "--jobs", "2", "--quiet",
                     "--no-figures", cache=cache)
     assert first.returncode == 0, first.stderr
-    (lib,) = (cache / "codegen").glob("evaluate_planar_reach_*.so")
+    (lib,) = (cache / "codegen").glob("evaluate_planar2_*.so")  # named after the robot
     size = lib.stat().st_size
     lib.write_bytes(lib.read_bytes()[:5000])  # as `head -c 5000` over itself
     again = trajopt("run", str(path), "--out", str(tmp_path / "b"), "--jobs", "2", "--quiet",

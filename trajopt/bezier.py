@@ -5,10 +5,15 @@ with control points P (n_joints × (n+1), rad). The decision vector x holds, joi
 free control points of that joint (P₃ … P_{n−3}, the free terminal points, then θ_f = P_n) and, in
 the ``"variable"`` time mode, t_f (s) as its last entry. ``control_points`` is an affine map of x,
 so it works on numbers (a batch of rows) and on CasADi symbols alike.
+
+The numbers of a task — θ₀, the fixed t_f, the rule's floor t_min — are :class:`CurveNumbers`;
+the symbolic methods take them as CasADi symbols too, so that compiled code does not depend on
+them (by default they are the family's own floats).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from math import comb
 
 import casadi as ca
@@ -17,6 +22,22 @@ import numpy as np
 END_MODES = ("rest", "velocity", "free")
 TF_MODES = ("rule", "fixed", "variable")
 MIN_DEGREE = 5
+
+
+@dataclass(frozen=True)
+class CurveNumbers:
+    """The numbers of a family that vary from task to task: floats, or CasADi symbols in
+    expressions.
+
+    Attributes:
+        theta0: initial joint angles θ₀, rad (n_joints).
+        tf: the execution time of the ``"fixed"`` mode, s (None in other modes).
+        t_min: floor of the ``"rule"`` mode, s.
+    """
+
+    theta0: np.ndarray | ca.MX
+    tf: float | ca.MX | None
+    t_min: float | ca.MX
 
 
 def bernstein(degree: int, tau: np.ndarray) -> np.ndarray:
@@ -104,6 +125,7 @@ class BezierJoints:
             raise ValueError(f"tf_bounds must satisfy 0 < lower < upper, got {tf_bounds!r}")
         self.degree, self.end, self.tf_mode = int(degree), end, tf_mode
         self.tf, self.t_min, self.tf_bounds = tf, float(t_min), (float(lo), float(hi))
+        self.numbers = CurveNumbers(self.theta0, tf, self.t_min)
         self.n_joints = n_j
         self._build_maps()
 
@@ -119,9 +141,9 @@ class BezierJoints:
         free = self._free_indices()
         self.n_free = len(free)
         self.n_var = n_j * self.n_free + (self.tf_mode == "variable")
-        # P (row-major, joint j point k at j*(n+1)+k) = M x + c
+        # P (row-major, joint j point k at j*(n+1)+k) = M x + c, c = C θ₀ (copies of θ₀)
         m = np.zeros((n_j * (n + 1), self.n_var))
-        c = np.zeros(n_j * (n + 1))
+        start = np.zeros((n_j * (n + 1), n_j))
         for j in range(n_j):
             row = j * (n + 1)
             col = {k: j * self.n_free + i for i, k in enumerate(free)}
@@ -129,12 +151,13 @@ class BezierJoints:
                 if k in col:
                     m[row + k, col[k]] = 1.0
                 elif k <= 2:
-                    c[row + k] = self.theta0[j]
+                    start[row + k, j] = 1.0
             if self.end == "rest":
                 m[row + n - 2] = m[row + n - 1] = m[row + n]
             elif self.end == "velocity":
                 m[row + n - 2] = 2 * m[row + n - 1] - m[row + n]
-        self._m, self._c = m, c
+        self._m, self._start = m, start
+        self._c = start @ self.theta0
         self._derived = [j * (n + 1) + k for j in range(n_j) for k in range(3, n + 1)
                          if k not in free]
         self._hull = self._hull_rows()
@@ -143,23 +166,34 @@ class BezierJoints:
         self._upper_x = np.concatenate([np.repeat(self.upper, self.n_free),
                                         [self.tf_bounds[1]] * (self.tf_mode == "variable")])
 
-    def _hull_rows(self) -> list[tuple[np.ndarray, np.ndarray, int]]:
-        """The hull conditions as groups (A, b, p): rows (A x + b)/t_f^p − 1 ≤ 0."""
-        n, n_j, m, c = self.degree, self.n_joints, self._m, self._c
+    def _hull_rows(self) -> list[tuple[np.ndarray, object, int]]:
+        """The hull conditions as groups (A, b, p): rows (A x + b(θ₀))/t_f^p − 1 ≤ 0, with
+        b a function of θ₀ (numbers or a CasADi symbol)."""
+        n, n_j, m, start = self.degree, self.n_joints, self._m, self._start
         groups = []
         if self._derived:  # range of the control points that are not entries of x
-            span = np.repeat(self.upper - self.lower, n + 1)[self._derived, None]
+            span = np.repeat(self.upper - self.lower, n + 1)[self._derived]
             lo = np.repeat(self.lower, n + 1)[self._derived]
             hi = np.repeat(self.upper, n + 1)[self._derived]
-            a, b = m[self._derived] / span, c[self._derived]
-            groups.append((np.vstack([a, -a]),
-                           np.concatenate([(b - lo) / span[:, 0], (hi - b) / span[:, 0]]), 0))
+            on = start[self._derived]
+
+            def ranges(theta0, on=on, lo=lo, hi=hi, span=span):
+                b = _product(on, theta0)
+                return _stack([(b - lo) / span, (hi - b) / span])
+
+            a = m[self._derived] / span[:, None]
+            groups.append((np.vstack([a, -a]), ranges, 0))
         for order, limit in ((1, self.vel_limit), (2, self.acc_limit)):
             op = np.kron(np.eye(n_j), difference_matrix(n, order).T)
             keep = np.flatnonzero(np.abs(op @ m).sum(axis=1) > 0)
-            lim = np.repeat(limit, n + 1 - order)[keep, None]
-            a, b = op[keep] @ m / lim, op[keep] @ c / lim[:, 0]
-            groups.append((np.vstack([a, -a]), np.concatenate([b, -b]), order))
+            lim = np.repeat(limit, n + 1 - order)[keep]
+            a, on = op[keep] @ m / lim[:, None], op[keep] @ start
+
+            def rates(theta0, on=on, lim=lim):
+                b = _product(on, theta0) / lim
+                return _stack([b, -b])
+
+            groups.append((np.vstack([a, -a]), rates, order))
         return groups
 
     @property
@@ -172,22 +206,28 @@ class BezierJoints:
         """Box upper bound of x."""
         return self._upper_x.copy()
 
-    def control_points(self, x):
+    def control_points(self, x, numbers: CurveNumbers | None = None):
         """Control points of x.
 
         For a numpy batch X (m × n_var) returns P of shape (m, n_joints, n+1); for a 1-D numpy x
-        (n_joints, n+1); for a CasADi column x an (n_joints × (n+1)) CasADi matrix.
+        (n_joints, n+1); for a CasADi column x an (n_joints × (n+1)) CasADi matrix, from θ₀ of
+        ``numbers`` (default :attr:`numbers`).
         """
         if isinstance(x, ca.SX | ca.MX | ca.DM):
-            flat = ca.mtimes(ca.sparsify(ca.DM(self._m)), x) + ca.DM(self._c)
+            theta0 = (numbers or self.numbers).theta0
+            c = ca.DM(self._c) if isinstance(theta0, np.ndarray) else _product(self._start,
+                                                                               theta0)
+            flat = ca.mtimes(ca.sparsify(ca.DM(self._m)), x) + c
             return ca.reshape(flat, self.degree + 1, self.n_joints).T
         x = np.asarray(x, dtype=float)
         flat = x @ self._m.T + self._c
         return flat.reshape(x.shape[:-1] + (self.n_joints, self.degree + 1))
 
     def sample_kernel(self, *samples: tuple[np.ndarray, int]) -> ca.Function:
-        """x → for each (τ, order) of ``samples`` dᵒʳᵈᵉʳθ/dτᵒʳᵈᵉʳ at the normalised times τ
-        (n_joints × len(τ)), as one kernel.
+        """(x, offset) → for each (τ, order) of ``samples`` dᵒʳᵈᵉʳθ/dτᵒʳᵈᵉʳ at the normalised
+        times τ (n_joints × len(τ)), as one kernel; ``offset`` is θ₀'s part of them,
+        :meth:`sample_offsets` (a number of the task, not an expression: derivatives then
+        never visit it).
 
         The product of the control points with a dense basis costs n+1 products per joint and
         time; composed with the affine map x → P beforehand, each sample of a joint sums over
@@ -199,16 +239,28 @@ class BezierJoints:
         the last bits).
         """
         x = ca.MX.sym("x", self.n_var)
-        m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c[j, k]
-        c = self._c.reshape(self.n_joints, self.degree + 1)
-        out = []
+        offset = ca.MX.sym("offset", sum(self.n_joints * len(tau) for tau, _ in samples))
+        m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c
+        out, at = [], 0
         for tau, order in samples:
             basis = derivative_basis(self.degree, np.asarray(tau, dtype=float), order)
             lin = np.einsum("kt,jkv->tjv", basis, m).reshape(-1, m.shape[2])
-            offset = np.einsum("kt,jk->tj", basis, c).reshape(-1)
-            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin)), x) + ca.DM(offset),
-                                  self.n_joints, basis.shape[1]))
-        return ca.Function("bezier_samples", [x], out)
+            size = self.n_joints * basis.shape[1]
+            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin)), x)
+                                  + offset[at:at + size], self.n_joints, basis.shape[1]))
+            at += size
+        return ca.Function("bezier_samples", [x, offset], out)
+
+    def sample_offsets(self, *samples: tuple[np.ndarray, int],
+                       theta0: np.ndarray | None = None) -> np.ndarray:
+        """The ``offset`` input of :meth:`sample_kernel` for θ₀ (default :attr:`theta0`):
+        Σ_k b_k(τ) c_k over the control points c that are copies of θ₀, for each sample."""
+        theta0 = self.theta0 if theta0 is None else _vector("theta0", theta0, self.n_joints)
+        c = (self._start @ theta0).reshape(self.n_joints, self.degree + 1)
+        return np.concatenate([
+            np.einsum("kt,jk->tj", derivative_basis(self.degree, np.asarray(tau, dtype=float),
+                                                    order), c).reshape(-1)
+            for tau, order in samples])
 
     def decision_vector(self, control_points: np.ndarray, tf: float | None = None) -> np.ndarray:
         """The x whose control points are ``control_points`` (left inverse of the affine map)."""
@@ -231,11 +283,12 @@ class BezierJoints:
 
     # -- execution time and limits -----------------------------------------------------------
 
-    def tf_rule(self, control_points):
+    def tf_rule(self, control_points, numbers: CurveNumbers | None = None):
         """Shortest t_f (s) meeting the convex-hull velocity and acceleration conditions.
 
         Numpy ``control_points`` of shape (..., n_joints, n+1) give shape (...); a CasADi
-        (n_joints × (n+1)) matrix gives a (non-smooth) expression.
+        (n_joints × (n+1)) matrix gives a (non-smooth) expression, floored at t_min of
+        ``numbers`` (default :attr:`numbers`).
         """
         if isinstance(control_points, ca.SX | ca.MX):
             p = control_points
@@ -244,38 +297,44 @@ class BezierJoints:
             need = ca.fmax(ca.mmax(vel / ca.repmat(ca.DM(self.vel_limit), 1, vel.shape[1])),
                            ca.sqrt(ca.mmax(acc / ca.repmat(ca.DM(self.acc_limit), 1,
                                                            acc.shape[1]))))
-            return ca.fmax(need, self.t_min)
+            return ca.fmax(need, (numbers or self.numbers).t_min)
         p = np.asarray(control_points, dtype=float)
         vel = np.abs(p @ difference_matrix(self.degree, 1)) / self.vel_limit[:, None]
         acc = np.sqrt(np.abs(p @ difference_matrix(self.degree, 2)) / self.acc_limit[:, None])
         need = np.maximum(vel.max(axis=(-1, -2)), acc.max(axis=(-1, -2)))
         return np.maximum(need, self.t_min)
 
-    def execution_time(self, x):
+    def execution_time(self, x, numbers: CurveNumbers | None = None):
         """t_f (s) of x by the time mode: a float per row for numpy, an expression for CasADi
-        (in the ``"rule"`` mode a non-smooth one: an NLP should treat t_f as a variable)."""
+        (in the ``"rule"`` mode a non-smooth one: an NLP should treat t_f as a variable) from
+        ``numbers`` (default :attr:`numbers`)."""
         symbolic = isinstance(x, ca.SX | ca.MX)
         if self.tf_mode == "variable":
             return x[-1] if symbolic else np.asarray(x)[..., -1]
         if self.tf_mode == "fixed":
-            return self.tf if symbolic else np.full(np.asarray(x).shape[:-1], float(self.tf))
-        return self.tf_rule(self.control_points(x))
+            return (numbers or self.numbers).tf if symbolic \
+                else np.full(np.asarray(x).shape[:-1], float(self.tf))
+        return self.tf_rule(self.control_points(x, numbers), numbers)
 
-    def hull_conditions(self, x, tf=None):
+    def hull_conditions(self, x, tf=None, numbers: CurveNumbers | None = None):
         """Convex-hull sufficient conditions of the limits, feasible where ≤ 0 (dimensionless).
 
         Rows: range of the derived control points (``(P − ub)/span`` and ``(lb − P)/span``; the free
         ones are box bounds of x), ``±nΔP/(t_f θ̇_max) − 1`` and ``±n(n−1)Δ²P/(t_f² θ̈_max) − 1``,
         leaving out rows that are zero for every x. In the ``"rule"`` mode the velocity and
         acceleration rows hold by construction. Numpy batch (m × n_var) → (m × n_rows).
-        ``tf`` overrides the execution time of the mode (an NLP treats t_f as a variable).
+        ``tf`` overrides the execution time of the mode (an NLP treats t_f as a variable);
+        symbolic rows take θ₀ and t_f from ``numbers`` (default :attr:`numbers`).
         """
         symbolic = isinstance(x, ca.SX | ca.MX)
-        tf = self.execution_time(x) if tf is None else tf
+        tf = self.execution_time(x, numbers) if tf is None else tf
+        theta0 = (numbers or self.numbers).theta0 if symbolic else self.theta0
         rows = []
-        for a, b, power in self._hull:
+        for a, offset, power in self._hull:
+            b = offset(theta0)
             if symbolic:
-                rows.append((ca.mtimes(ca.sparsify(ca.DM(a)), x) + ca.DM(b)) / tf**power - 1)
+                b = ca.DM(b) if isinstance(b, np.ndarray) else b
+                rows.append((ca.mtimes(ca.sparsify(ca.DM(a)), x) + b) / tf**power - 1)
             else:
                 lin = np.asarray(x, dtype=float) @ a.T + b
                 rows.append(lin / np.asarray(tf, dtype=float)[..., None] ** power - 1)
@@ -295,6 +354,21 @@ class BezierJoints:
             return tuple(a[0] for a in self.sample(control_points, tf, np.array([t / tf])))
 
         return at
+
+
+def _product(matrix: np.ndarray, v):
+    """matrix @ v for a numpy vector or a CasADi column (a sparse product: rows of one entry
+    give that entry's exact product)."""
+    if isinstance(v, np.ndarray):
+        return matrix @ v
+    return ca.mtimes(ca.sparsify(ca.DM(matrix)), v)
+
+
+def _stack(parts: list):
+    """Vertical concatenation of numpy vectors or CasADi columns."""
+    if all(isinstance(p, np.ndarray) for p in parts):
+        return np.concatenate(parts)
+    return ca.vertcat(*parts)
 
 
 def _vector(field: str, value, size: int | None = None, positive: bool = False) -> np.ndarray:

@@ -1,0 +1,76 @@
+"""Every number of a task is an input of the compiled code: a new task on a built robot builds no
+library, and its numbers — not the first task's — are the ones evaluated."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from test_define import READY, STAR, pair, poses
+
+import problems
+from problems.catalog import SCENARIOS
+from problems.robots import SPACECRAFT_HALF, load
+from problems.statement import BASE_HALF
+from solvers import Ipopt
+from trajopt import codegen
+
+
+def no_builds(monkeypatch) -> list:
+    """Make every library build fail the test: the list of what would have been built."""
+    built: list = []
+
+    def refuse(compiler, flags, source, lib):
+        built.append(lib.name)
+        return "a build where none should happen"
+
+    monkeypatch.setattr(codegen, "_build", refuse)
+    return built
+
+
+def assert_same_code_new_numbers(first: problems.ScenarioProblem,
+                                 second: problems.ScenarioProblem, vm: problems.ScenarioProblem,
+                                 monkeypatch) -> None:
+    """``second`` (same structure, other numbers) builds nothing once ``first`` is built, and
+    evaluates and differentiates as ``vm`` (its statement on CasADi's virtual machine) does."""
+    first.evaluate(first.default_guess())
+    first.jacobian(first.default_guess()[None])
+    Ipopt().prepare(first)
+    built = no_builds(monkeypatch)
+    x = np.clip(second.default_guess() + 0.02, second.lower, second.upper)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a build that fell back would warn
+        F, G = second.evaluate(x)
+        dF, _ = second.jacobian(x[None])
+        Ipopt().prepare(second)
+    assert built == []
+    F_vm, G_vm = vm.evaluate(x)
+    np.testing.assert_allclose(F, F_vm, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(G, G_vm, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dF, vm.jacobian(x[None])[0], rtol=1e-9, atol=1e-12)
+    F_first, _ = first.evaluate(x)
+    assert abs(F_first[0] - F[0]) > 1e-6 * abs(F[0])  # the numbers differ, so does F
+
+
+def test_a_new_dasr7_task_builds_no_library(monkeypatch):
+    bundled = problems.get("dual_arm_reach")
+    sc = SCENARIOS["dual_arm_reach"]
+    start = sc.theta0 + np.radians(np.tile([5.0, -4.0, 3.0, 6.0, -2.0, 4.0, 1.0], 2))
+    goal = sc.task.theta_star + np.radians(np.tile([-3.0, 2.0, 4.0, -5.0, 3.0, -2.0, 2.0], 2))
+    task = {"name": "new_goal", "base_box": BASE_HALF, "position_tol": 3e-3, "d_safe": 0.04}
+    new = problems.define(load("dasr7"), start, goal, **task)
+    vm = problems.define(load("dasr7"), start, goal, **task, compiled=False)
+    assert new.parameters.values.shape == bundled.parameters.values.shape
+    assert_same_code_new_numbers(bundled, new, vm, monkeypatch)
+
+
+@pytest.mark.slow
+def test_a_new_panda_pair_task_builds_no_library(monkeypatch):
+    start = np.concatenate([READY, READY])
+    geometry = {"capsule_radius": 0.06, "base_box": SPACECRAFT_HALF}
+    first = problems.define(pair(), start, poses(STAR), **geometry)
+    moved = np.clip(start + 0.05, pair().lower, pair().upper), poses(STAR + 0.1)
+    assert_same_code_new_numbers(first, problems.define(pair(), *moved, **geometry),
+                                 problems.define(pair(), *moved, **geometry, compiled=False),
+                                 monkeypatch)

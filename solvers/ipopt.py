@@ -36,6 +36,8 @@ DEFAULTS = {
     "ipopt_options": None,
 }
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
+DERIVATIVE_NAMES = tuple(name for _, name in DERIVATIVES)
+FUNCTIONS = ("nlp_f", "nlp_g")
 SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -167,7 +169,8 @@ class Ipopt:
             wall_time=time.perf_counter() - start, seed=seed, solver=self.name,
             history={"f": best["trace_f"], "inf_pr": best["trace_inf_pr"]},
             info={"starts": [{k: r[k] for k in ("status", "iterations", "f", "violation",
-                                                 "time")} for r in runs],
+                                                 "time", "function_time", "derivative_time")}
+                             for r in runs],
                   "best_start": i})
 
     def _run(self, problem: Problem, nlp, solver, x0: np.ndarray) -> dict:
@@ -183,12 +186,12 @@ class Ipopt:
         x = np.clip(nlp.from_z(np.array(sol["x"]).ravel()), problem.lower, problem.upper)
         F, G = problem.evaluate(x)
         v = float(violation(G, tol=self.options["feasibility_tol"])[0])
-        calls = sum(int(stats.get(k, 0)) for k in ("n_call_nlp_f", "n_call_nlp_g",
-                                                   "n_call_nlp_grad_f", "n_call_nlp_jac_g",
-                                                   "n_call_nlp_hess_l"))
+        calls = sum(int(stats.get(f"n_call_{k}", 0)) for k in (*FUNCTIONS, *DERIVATIVE_NAMES))
         return {"x": x, "f": float(F[0]), "violation": v, "status": stats["return_status"],
                 "iterations": int(stats.get("iter_count", 0)), "nfev": calls,
                 "time": time.perf_counter() - t,
+                "function_time": sum(stats.get(f"t_wall_{k}", 0.0) for k in FUNCTIONS),
+                "derivative_time": sum(stats.get(f"t_wall_{k}", 0.0) for k in DERIVATIVE_NAMES),
                 "trace_f": np.asarray(trace.get("obj", []), dtype=float),
                 "trace_inf_pr": np.asarray(trace.get("inf_pr", []), dtype=float)}
 

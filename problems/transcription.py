@@ -40,6 +40,88 @@ CLEARANCE_SCALE = 0.05  # m, divisor of the clearance rows
 ATTITUDE_EPS = 1e-30  # keeps δφ = 2 atan2(‖q_v‖, q_w) differentiable at q_v = 0
 
 
+class CapsuleClearances:
+    """Clearances (m) of the checked capsule pairs, from three small kernels: the link end
+    points at θ (Σ_b), segment–segment and segment–box distances.
+
+    Two compositions of them: :meth:`kernel`, one scalar kernel of every pair (what
+    ``evaluate`` maps over the check times, on SIMD lanes), and the call, each small kernel
+    mapped over every pair and configuration at once (what the NLP differentiates: its
+    derivative code is a quarter smaller, and IPOPT's derivatives build in half the time). The
+    two agree to rounding (≈ 1e-14 m: within one kernel CasADi simplifies across the points'
+    expressions).
+
+    Link k of an arm is the segment from its joint k to joint k+1 (the end effector for the
+    last); the capsule radius and the base box are constants of the kernels, like the robot's
+    own geometry.
+
+    Args:
+        model: the kinematic model.
+        links: the checked links of each arm (1-based).
+        radius: capsule radius, m.
+        box: half extents of the base box (Σ_b, about its origin), m; None skips arm–base pairs.
+
+    Attributes:
+        pair_names: the pairs, in the order of the rows (``"a3-b5"``, ``"a4-base"``).
+    """
+
+    def __init__(self, model: FreeFloatingModel, links: tuple[int, ...], radius: float,
+                 box: tuple[float, float, float] | None) -> None:
+        robot = model.robot
+        theta = ca.SX.sym("theta", model.n)
+        e = model.expressions(theta, ca.SX.sym("rate", model.n))
+        ends = [[e["pos"][j] for j in arm.joints] + [e["ee_pos"][a]]
+                for a, arm in enumerate(robot.arms)]
+        used = sorted({(a, k + d) for a in range(len(ends)) for k in links for d in (-1, 0)})
+        index = {point: i for i, point in enumerate(used)}
+        self.n_points = len(used)
+        self.points = ca.Function("link_points", [theta],
+                                  [ca.cse(ca.horzcat(*[ends[a][k] for a, k in used]))])
+        names = [arm.name for arm in robot.arms]
+        self.pairs: list[tuple[int, int, int, int]] = []  # end points of the segment pairs
+        self.boxed: list[tuple[int, int]] = []  # end points of the segments against the box
+        self.pair_names = []
+        for first, second in capsule_pairs(len(ends), links, base=box is not None):
+            ends_first = index[first[0], first[1] - 1], index[first]
+            label = f"{names[first[0]]}{first[1]}-"
+            if second is None:
+                self.boxed.append(ends_first)
+                self.pair_names.append(label + "base")
+            else:
+                self.pairs.append((*ends_first, index[second[0], second[1] - 1], index[second]))
+                self.pair_names.append(label + f"{names[second[0]]}{second[1]}")
+        p1, q1, p2, q2 = (ca.SX.sym(n, 3) for n in ("p1", "q1", "p2", "q2"))
+        self.pair = ca.Function("capsule_pair", [p1, q1, p2, q2],
+                                [segment_segment(p1, q1, p2, q2) - 2 * radius])
+        self.box = None if box is None else ca.Function(
+            "capsule_box", [p1, q1], [segment_box(p1, q1, np.array(box)) - radius])
+
+    def kernel(self) -> ca.Function:
+        """θ → the clearances of every pair, as one scalar (SX) kernel."""
+        theta = self.points.sx_in(0)
+        points = self.points(theta)
+        out = [self.pair(*[points[:, i] for i in ends]) for ends in self.pairs]
+        out += [self.box(*[points[:, i] for i in ends]) for ends in self.boxed]
+        return ca.Function("clearance", [theta], [ca.cse(ca.vertcat(*out))])  # shared terms once
+
+    def __call__(self, theta: ca.MX, mapped: Mapper = plain_map) -> ca.MX:
+        """Clearances (n_pairs × K) at the K columns of θ (n × K); ``mapped`` maps the
+        kernels."""
+        k = theta.shape[1]
+        points = mapped(self.points, k)(theta)  # 3 × (n_points · K), configuration-major
+
+        def at(which: list[int]) -> ca.MX:
+            return points[:, [c * self.n_points + i for c in range(k) for i in which]]
+
+        rows = []
+        for kernel, ends in ((self.pair, self.pairs), (self.box, self.boxed)):
+            if ends:
+                out = mapped(kernel, len(ends) * k)(*[at([e[i] for e in ends])
+                                                      for i in range(kernel.n_in())])
+                rows.append(ca.reshape(out, len(ends), k))
+        return ca.vertcat(*rows)
+
+
 class BezierShooting:
     """The transcription of one statement with one set of options.
 
@@ -121,42 +203,23 @@ class BezierShooting:
         return out
 
     def _clearance_kernel(self) -> ca.Function | None:
-        """θ → capsule clearances (m) of the pairs of :func:`~trajopt.distance.capsule_pairs`.
-
-        Link k of an arm is the segment from its joint to the next joint (or the end effector).
-        The capsule radius and the base box are constants of the kernel, like the robot's own
-        geometry: as inputs, the derivatives IPOPT calls grew by a tenth.
-        """
+        """θ → capsule clearances (m) of the pairs of :func:`~trajopt.distance.capsule_pairs`
+        (:class:`CapsuleClearances` on one configuration); None without checked links."""
         links = self.scenario.capsule_links
-        self.pair_names: list[str] = []
+        self.capsules = CapsuleClearances(self.model, links, self.scenario.capsule_radius,
+                                          self.scenario.base_box) if links else None
+        self.pair_names = self.capsules.pair_names if links else []
         if not links:
             return None
-        theta = ca.SX.sym("theta", self.model.n)
-        e = self.model.expressions(theta, ca.SX.sym("rate", self.model.n))
-        ends = [[e["pos"][j] for j in arm.joints] + [e["ee_pos"][a]]
-                for a, arm in enumerate(self.robot.arms)]
+        return self.capsules.kernel()
 
-        def segment(link: tuple[int, int]) -> tuple[ca.SX, ca.SX]:
-            return ends[link[0]][link[1] - 1], ends[link[0]][link[1]]
-
-        dist = []
-        arm_names = [arm.name for arm in self.robot.arms]
-        radius, box = self.scenario.capsule_radius, self.scenario.base_box
-        for first, second in capsule_pairs(len(ends), links, base=box is not None):
-            label = f"{arm_names[first[0]]}{first[1]}-"
-            if second is None:
-                dist.append(segment_box(*segment(first), np.array(box)) - radius)
-                self.pair_names.append(label + "base")
-            else:
-                dist.append(segment_segment(*segment(first), *segment(second)) - 2 * radius)
-                self.pair_names.append(label + f"{arm_names[second[0]]}{second[1]}")
-        return ca.Function("clearance", [theta], [ca.cse(ca.vertcat(*dist))])  # shared terms once
-
-    def expressions(self, x: ca.MX, tf: ca.MX,
-                    mapped: Mapper = plain_map) -> tuple[ca.MX, ca.MX, ca.MX]:
+    def expressions(self, x: ca.MX, tf: ca.MX, mapped: Mapper = plain_map,
+                    pairwise: bool = False) -> tuple[ca.MX, ca.MX, ca.MX]:
         """F (the formulation's cost), G (task rows, then clearances; no hull rows) and the
         terms (in the order of :attr:`term_names`) of x executed in tf seconds; ``mapped``
-        maps the ω_b and clearance kernels (:class:`~trajopt.lanes.Mapper`)."""
+        maps the ω_b and clearance kernels (:class:`~trajopt.lanes.Mapper`); ``pairwise``
+        takes the clearances pair by pair (:class:`CapsuleClearances`) instead of from
+        :attr:`clearance`."""
         opts, sc, bz = self.options, self.scenario, self.bezier
         num = self.parameters.symbols
         p = bz.control_points(x, self.curve)
@@ -203,7 +266,8 @@ class BezierShooting:
             residuals.append(ca.fmax(excess, 0) ** 2)
         collision: list[ca.MX] = []
         if self.clearance is not None:
-            later = mapped(self.clearance, samples[2].shape[1])(samples[2])
+            later = self.capsules(samples[2], mapped) if pairwise \
+                else mapped(self.clearance, samples[2].shape[1])(samples[2])
             clear = ca.horzcat(num["start_clearance"], later)
             terms["d_min"] = ca.mmin(clear)
             collision.append(ca.vec((num["d_safe"] - clear) / CLEARANCE_SCALE))
@@ -222,7 +286,8 @@ class BezierShooting:
         return f, g, ca.vertcat(*terms.values())
 
     def nlp(self) -> NLP:
-        """The problem as an NLP with exact derivatives (same expressions as ``evaluate``).
+        """The problem as an NLP with exact derivatives (the expressions of ``evaluate``, with
+        its clearances composed pair by pair: equal to rounding).
 
         In the ``"rule"`` time mode t_f is a variable when the objective or the task depends on
         it; otherwise it would only be a slack of the velocity and acceleration rows (which the
@@ -239,8 +304,10 @@ class BezierShooting:
         x, tf, p = ca.MX.sym("x", n_var), ca.MX.sym("tf"), self.parameters.symbol
         # the expressions themselves, not a call of :attr:`function`, inside one Function
         # of (x, t_f, p): through the nested call CasADi differentiated the clearances once
-        # more, and without the Function it differentiates a graph three times the size
-        f, g, _ = self.expressions(x, tf if rule else bz.execution_time(x, self.curve))
+        # more, and without the Function it differentiates a graph three times the size;
+        # the clearances pair by pair, whose derivatives are smaller
+        f, g, _ = self.expressions(x, tf if rule else bz.execution_time(x, self.curve),
+                                   pairwise=True)
         hull = bz.hull_conditions(x, tf=tf if rule else None, numbers=self.curve)
         timed = rule and ca.depends_on(ca.vertcat(f, g), tf)
         if rule and not timed:  # the rule meets the velocity and acceleration rows

@@ -55,9 +55,9 @@ class Ipopt:
     offsets within ± spread × half the box's width per variable, clipped to the box; 2 covers
     the whole box); feasibility_tol [1e-6] (for the result's ``feasible``);
     print_level [0]; compiled [True] (the gradient, constraint Jacobian and Lagrangian Hessian
-    that IPOPT calls are generated as C into one library, built once at -Og and cached on disk:
-    on dual_arm_reach a Hessian takes 42 ms against 0.41 s on CasADi's VM, after a first build
-    of about 15 s of gcc);
+    that IPOPT calls are generated as C into one library, built once per robot and structure
+    of the task at -Og and cached on disk: the task's numbers are its parameters, so a new goal
+    compiles nothing);
     ipopt_options [None] (more IPOPT options, passed through).
     """
 

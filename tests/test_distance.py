@@ -50,6 +50,19 @@ def test_segment_segment_against_brute_force(rng):
         assert exact == pytest.approx(expected, abs=1e-6)
 
 
+def test_a_segment_of_zero_length_is_its_point(rng):
+    """Coinciding link ends (numbers, not a structural zero): the point's distance to the other
+    segment, with a finite gradient."""
+    grad = ca.Function("grad", [P1, Q1, P2, Q2],
+                       [ca.gradient(segment_segment(P1, Q1, P2, Q2), ca.vertcat(P1, Q1, P2))])
+    for _ in range(20):
+        point, p, q = rng.normal(size=(3, 3))
+        for args, other in (((point, point, p, q), (p, q)), ((p, q, point, point), (p, q))):
+            assert float(SEG_SEG(*args)) == pytest.approx(point_segment(point, *other),
+                                                          rel=1e-12, abs=1e-12)
+            assert np.all(np.isfinite(np.array(grad(*args))))
+
+
 def test_segment_box_against_brute_force(rng):
     for i in range(300):
         p, q = rng.normal(size=(2, 3)) * (0.9 if i % 2 else 3.0)  # near and far, all sides

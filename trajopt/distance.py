@@ -30,22 +30,23 @@ def _clamp(v: ca.SX, lo: ca.SX, hi: ca.SX) -> ca.SX:
 
 
 def segment_segment(p1: ca.SX, q1: ca.SX, p2: ca.SX, q2: ca.SX) -> ca.SX:
-    """Distance between segments [p1, q1] and [p2, q2] of positive length (closest-point method).
+    """Distance between segments [p1, q1] and [p2, q2] (closest-point method).
 
     The unconstrained closest parameters are clamped to the segments and the other parameter is
     re-projected (Ericson, *Real-Time Collision Detection*, §5.1.9); the result is exact. The
     re-projection is done whether or not t was clamped: for an unclamped t the pair is already
     optimal, so s is the projection of t's point onto the first segment (to rounding), and no
-    data-dependent branch is left.
+    data-dependent branch is left. A segment of zero length (a link whose two joints coincide,
+    as in the Panda's wrist) is its point: its parameter is 0.
     """
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e = ca.dot(d1, d1), ca.dot(d2, d2)
     b, c, f = ca.dot(d1, d2), ca.dot(d1, r), ca.dot(d2, r)
     denom = a * e - b * b
     s = ca.if_else(denom > PARALLEL_EPS * a * e, _clamp01((b * f - c * e) / denom), 0.0)
-    t = (b * s + f) / e
+    t = ca.if_else(e > 0, (b * s + f) / ca.if_else(e > 0, e, 1.0), 0.0)
     t_in = _clamp01(t)
-    s = _clamp01((b * t_in - c) / a)
+    s = ca.if_else(a > 0, _clamp01((b * t_in - c) / ca.if_else(a > 0, a, 1.0)), 0.0)
     gap = r + s * d1 - t_in * d2
     return ca.sqrt(ca.fmax(ca.dot(gap, gap), TINY))
 

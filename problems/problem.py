@@ -77,6 +77,10 @@ class Problem:
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def compile(self, wait: bool = True) -> None:
+        """Build what ``evaluate`` runs now (``wait=False``: in the background, where the
+        problem can); nothing for a problem without compiled code."""
+
     def nlp(self) -> NLP:
         """The problem as an NLP with exact derivatives; ValueError for a problem without one."""
         raise ValueError(f"{self!r} has no NLP view with exact derivatives (nlp())")

@@ -12,6 +12,7 @@ once (:mod:`problems.analysis`); the default guess comes from a fixed-base inver
 from __future__ import annotations
 
 import math
+import threading
 
 import casadi as ca
 import numpy as np
@@ -62,6 +63,7 @@ class ScenarioProblem(Problem):
         self.lower, self.upper = self.bezier.lower_bounds, self.bezier.upper_bounds
         self._batched: BatchedFunction | None = None
         self._batched_jacobian: BatchedFunction | None = None
+        self._building = threading.Lock()
 
     # -- evaluation -----------------------------------------------------------------------------
 
@@ -71,14 +73,37 @@ class ScenarioProblem(Problem):
         mapped over batches: generated C with the kernels on SIMD lanes
         (:meth:`~problems.transcription.BezierShooting.lane_evaluator`) unless the option
         ``compiled`` is False."""
-        if self._batched is None:
-            fn = self.evaluator
-            if self.options.compiled and codegen.find_compiler() is not None:
-                fn = compile_function(self.transcription.lane_evaluator(), fallback=fn)
-            if self.options.compiled and fn is self.evaluator:  # no compiler, or no lanes:
-                fn = compile_function(fn)  # CasADi's kernels, or the VM with a warning
-            self._batched = BatchedFunction(fn, self.options.threads)
+        with self._building:
+            if self._batched is None:
+                self._batched = self._build_batched()
         return self._batched
+
+    def _build_batched(self) -> BatchedFunction:
+        fn = self.evaluator
+        if self.options.compiled and codegen.find_compiler() is not None:
+            with codegen.CASADI_LOCK:  # a CasADi build
+                lanes = self.transcription.lane_evaluator()
+            fn = compile_function(lanes, fallback=fn)
+        if self.options.compiled and fn is self.evaluator:  # no compiler, or no lanes:
+            fn = compile_function(fn)  # CasADi's kernels, or the VM with a warning
+        return BatchedFunction(fn, self.options.threads)
+
+    def compile(self, wait: bool = True) -> None:
+        """Build (or load from the cache) the compiled ``evaluate`` now. With ``wait=False``
+        in a background thread, so that another library (IPOPT's derivatives) builds beside it
+        on a second core; the first ``evaluate`` waits for it, and a build error is raised
+        there."""
+        if wait:
+            self.batched  # noqa: B018 (built on first access)
+        elif self._batched is None and not self._building.locked():
+            threading.Thread(target=self._compile_in_background, daemon=True,
+                             name=f"compile {self.name}").start()
+
+    def _compile_in_background(self) -> None:
+        try:
+            self.batched  # noqa: B018 (built on first access)
+        except Exception:  # noqa: BLE001 (evaluate builds again, and raises it)
+            pass
 
     def batch_inputs(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The inputs of :attr:`evaluator` and :attr:`batched` for the batch X (m, n_var): X

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import threading
 import time
 
 import casadi as ca
@@ -82,24 +83,28 @@ class Ipopt:
             check_ipopt_options(o["ipopt_options"])
         self.options = o
         self._solvers: dict[int, tuple] = {}
+        self._lock = threading.Lock()
 
     def prepare(self, problem: Problem) -> None:
         """Build ``problem``'s NLP solver now (its derivatives compiled, or loaded from the
         cache), as the first :meth:`solve` would: a problem IPOPT cannot take fails here, and
-        parallel runs do not compile the same code twice."""
+        parallel runs do not compile the same code twice. The problem's own compiled code
+        (what ``evaluate`` runs, needed at the end of a solve) builds beside it, in the
+        background."""
         self._solver(problem)
 
     def _solver(self, problem: Problem) -> tuple:
         """The nlpsol of a problem, built once per problem object."""
         key = id(problem)
-        with CASADI_LOCK:  # a CasADi build
+        with self._lock:
             if key not in self._solvers:
+                problem.compile(wait=False)
                 self._solvers[key] = self._build(problem, key)
         return self._solvers[key][1:]
 
     def _build(self, problem: Problem, key: int) -> tuple:
-        """(problem, its NLP, the nlpsol): the problem is kept so that its id stays its own."""
-        nlp = problem.nlp()
+        """(problem, its NLP, the nlpsol): the problem is kept so that its id stays its own.
+        CasADi builds under its lock; gcc runs without it."""
         o = self.options
         # bound_relax_factor 0: IPOPT's default relaxes bounds by 1e-8, and the final point,
         # put back on them, then missed squared task rows by up to 1e-5
@@ -121,16 +126,20 @@ class Ipopt:
         # one forward-over-adjoint derivative, where four directions (CasADi's default 64
         # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
         # the task's numbers are the parameters p: NLPs of one structure share their code
-        oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"], ["f", "g"],
-                             {"max_num_dir": 1})
         settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
-        solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
-        if o["compiled"]:
-            needed = [(option, name) for option, name in DERIVATIVES
-                      if option != "hess_lag" or o["hessian"] == "exact"]
-            built = compile_functions([solver.get_function(name) for _, name in needed],
-                                      DERIVATIVE_FLAGS)
-            compiled = dict(zip([option for option, _ in needed], built, strict=True))
+        needed = [(option, name) for option, name in DERIVATIVES
+                  if option != "hess_lag" or o["hessian"] == "exact"]
+        with CASADI_LOCK:
+            nlp = problem.nlp()
+            oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],
+                                 ["f", "g"], {"max_num_dir": 1})
+            solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
+            derivatives = [solver.get_function(name) for _, name in needed]
+        if not o["compiled"]:
+            return problem, nlp, solver
+        built = compile_functions(derivatives, DERIVATIVE_FLAGS)
+        compiled = dict(zip([option for option, _ in needed], built, strict=True))
+        with CASADI_LOCK:
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})
         return problem, nlp, solver
 

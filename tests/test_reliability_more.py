@@ -222,3 +222,28 @@ def test_mount_arms_from_four_threads_to_one_file_never_fails(tmp_path):
     assert not errors, errors
     assert Robot(out, ["a_a_ee", "b_a_ee"], acc_limit=0.01).n_joints == 14
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_a_background_build_gives_the_numbers_of_a_foreground_one():
+    """``compile(wait=False)`` (what ``Ipopt.prepare`` does) and then ``evaluate``: the same
+    bits as a problem built in the foreground."""
+    background, foreground = (problems.get("planar_reach") for _ in range(2))
+    background.compile(wait=False)
+    X = np.random.default_rng(2).uniform(background.lower, background.upper, (5, 4))
+    for a, b in zip(background.evaluate(X), foreground.evaluate(X), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_background_build_that_fails_raises_in_evaluate(monkeypatch):
+    p = problems.get("planar_reach")
+
+    def broken(self):
+        raise RuntimeError("no evaluator today")
+
+    monkeypatch.setattr(ScenarioProblem, "_build_batched", broken)
+    p.compile(wait=False)
+    for thread in threading.enumerate():
+        if thread.name == f"compile {p.name}":
+            thread.join()
+    with pytest.raises(RuntimeError, match="no evaluator today"):
+        p.evaluate(p.lower)

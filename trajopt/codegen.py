@@ -62,7 +62,8 @@ DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, bui
 CASADI_LOCK = threading.RLock()
 """Held in this process while CasADi builds, generates code from or loads a Function, and while
 IPOPT runs: CasADi's symbolic objects (reference counted, with caches) are not safe to build from
-two threads at once. Evaluating built Functions needs no lock."""
+two threads at once. Evaluating built Functions needs no lock, nor does gcc. Never wait for
+another thread's build while holding it."""
 
 T = TypeVar("T")
 _LIBRARIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Function → library
@@ -202,14 +203,10 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
 
     The functions that several of them call (for example the kernels inside both a Jacobian
     and a Hessian) are generated and compiled once: the IPOPT derivatives of ``dual_arm_reach``
-    are 3.7 MB of C in one file against 5.0 MB in three.
+    are 3.7 MB of C in one file against 5.0 MB in three. The C is generated and the library
+    loaded under :data:`CASADI_LOCK`; gcc runs without it, so that two threads build two
+    libraries at once.
     """
-    with CASADI_LOCK:
-        return _compile_functions(fns, flags, fallbacks)
-
-
-def _compile_functions(fns: list[ca.Function], flags: tuple[str, ...],
-                       fallbacks: list[ca.Function] | None) -> list[ca.Function]:
     fallen_back = list(fns if fallbacks is None else fallbacks)
     if find_compiler() is None:  # before generating megabytes of C for nothing
         warnings.warn("no C compiler found; CasADi functions run on the virtual machine "
@@ -217,16 +214,17 @@ def _compile_functions(fns: list[ca.Function], flags: tuple[str, ...],
         return fallen_back
     names = [fn.name() for fn in fns]
     name = "_".join(names)
-    with tempfile.TemporaryDirectory() as tmp:
+    with CASADI_LOCK, tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         for fn in fns:
             gen.add(fn)
         code = Path(gen.generate(tmp + os.sep)).read_text()
 
     def load(lib: Path) -> list[ca.Function] | None:
-        loaded = _load(names, lib)
-        for fn in loaded or ():
-            _LIBRARIES[fn] = lib
+        with CASADI_LOCK:
+            loaded = _load(names, lib)
+            for fn in loaded or ():
+                _LIBRARIES[fn] = lib
         return loaded
 
     loaded, error = build_library(name, code, flags, load)

@@ -74,3 +74,17 @@ def test_a_new_panda_pair_task_builds_no_library(monkeypatch):
     assert_same_code_new_numbers(first, problems.define(pair(), *moved, **geometry),
                                  problems.define(pair(), *moved, **geometry, compiled=False),
                                  monkeypatch)
+
+
+@pytest.mark.parametrize("name", ["dual_arm_reach", "dual_arm_capture"])
+def test_the_planning_benchmark_states_new_numbers_of_the_same_structure(name):
+    from experiments.bench_planning import new_task
+
+    p = problems.get(name, compiled=False)
+    q = problems.ScenarioProblem(new_task(p), compiled=False)
+    assert [(k, np.size(v)) for k, v in q.parameters.numbers.items()] == \
+        [(k, np.size(v)) for k, v in p.parameters.numbers.items()]
+    moved = [k for k in p.parameters.numbers
+             if not np.array_equal(p.parameters.numbers[k], q.parameters.numbers[k])]
+    assert {"theta0", "sample_offsets"} <= set(moved)
+    assert {"goal_pos", "goal_rot"} <= set(moved) or "spin_rate" in moved

@@ -1,0 +1,201 @@
+"""Planning times, task by task: a new task on a built robot, IPOPT and the Hybrid to SPEC
+success, and the cold first plan of a new robot.
+
+Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
+``experiments/configs/panda-pair.toml``):
+
+* **new task**: seconds from stating a task with goals (and θ₀) never used before to its first
+  ``evaluate``, in a process where the task's robot is built; and how many libraries that built
+  (the task's numbers are inputs of the compiled code, so none);
+* **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): SPEC §4
+  successes and the median wall time of ``repeats`` solves; IPOPT's iterations, time per
+  iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
+  Lagrangian Hessian);
+* **cold first plan** (``panda_pair`` unless ``--cold`` names others): a fresh process with an
+  empty kernel cache, from loading the robot to IPOPT's first successful plan, every compile
+  included.
+
+    python -m experiments.bench_planning [--repeats 3] [--task NAME ...] [--cold NAME ...]
+                                         [--out DIR]
+
+Prints a Markdown table; with ``--out`` writes it and ``planning.csv`` there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+import problems
+from experiments.bench_rollout import cpu_name
+from problems.define import from_table
+from problems.scenario import ScenarioProblem
+from problems.statement import Scenario
+from problems.tasks import StaticTargets, TumblingTarget
+from solvers import Hybrid, Ipopt
+from trajopt import codegen
+
+TASKS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach",
+         "panda_pair")
+PANDA_CONFIG = Path(__file__).parent / "configs" / "panda-pair.toml"
+MOVE = np.radians([3.0, -2.0, 4.0, -3.0, 2.0, -4.0, 3.0])  # rad, per arm: a new goal
+
+
+def problem(task: str) -> ScenarioProblem:
+    """The task's problem: a bundled scenario, or ``panda_pair`` from its config."""
+    if task == "panda_pair":
+        config = tomllib.loads(PANDA_CONFIG.read_text())
+        return from_table("panda_pair_reach", config["scenarios"]["panda_pair_reach"])
+    return problems.get(task)
+
+
+def new_task(p: ScenarioProblem) -> Scenario:
+    """``p``'s statement with goals never used before: θ* moved by a few degrees per joint, or
+    a target spinning a quarter faster; θ₀ moved too (within the limits)."""
+    sc, robot = p.scenario, p.robot
+    move = np.resize(MOVE, robot.n_joints)
+    task = sc.task
+    if isinstance(task, StaticTargets):
+        task = StaticTargets(np.clip(task.theta_star + move, robot.lower, robot.upper))
+    elif isinstance(task, TumblingTarget):
+        task = dataclasses.replace(task, spin_rate=task.spin_rate * 1.25)
+    theta0 = np.clip(sc.theta0 - move / 2, robot.lower, robot.upper)
+    return dataclasses.replace(sc, name=f"{sc.name}_new", theta0=theta0, task=task)
+
+
+def libraries() -> set[str]:
+    """The compiled libraries in the kernel cache."""
+    return {path.name for path in codegen.cache_dir().glob("*.so")}
+
+
+def measure(task: str, repeats: int) -> dict:
+    """The warm measurements of one task (see the module docstring)."""
+    p = problem(task)
+    x0 = p.default_guess()
+    p.evaluate(x0)
+    ipopt = Ipopt()
+    ipopt.prepare(p)  # built, or loaded from the cache: the robot is built from here on
+    before = libraries()
+    start = time.perf_counter()
+    q = ScenarioProblem(new_task(p))  # the scenario's option defaults, as p's
+    q.evaluate(q.default_guess())
+    row = {"task": task, "new_task_s": time.perf_counter() - start,
+           "new_task_builds": len(libraries() - before)}
+    runs = [ipopt.solve(p) for _ in range(repeats)]
+    best = [r.info["starts"][r.info["best_start"]] for r in runs]
+    row.update({
+        "ipopt_success": sum(r.success for r in runs), "runs": repeats,
+        "ipopt_s": float(np.median([r.wall_time for r in runs])),
+        "ipopt_iterations": int(np.median([r.nit for r in runs])),
+        "ipopt_ms_per_iteration": float(np.median([1e3 * b["time"] / max(b["iterations"], 1)
+                                                   for b in best])),
+        "ipopt_derivative_share": float(np.median([b["derivative_time"] / b["time"]
+                                                   for b in best]))})
+    hybrid = Hybrid()
+    runs = [hybrid.solve(p, seed=seed) for seed in range(repeats)]
+    row.update({"hybrid_success": sum(r.success for r in runs),
+                "hybrid_s": float(np.median([r.wall_time for r in runs])),
+                "hybrid_pso_s": float(np.median([r.info["pso"].wall_time for r in runs]))})
+    return row
+
+
+def cold(task: str) -> dict:
+    """The cold first plan of ``task`` in a fresh process with an empty kernel cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "TRAJOPT_CACHE": cache}
+        start = time.perf_counter()
+        done = subprocess.run([sys.executable, "-m", "experiments.bench_planning",
+                               "--cold-child", task], env=env, capture_output=True, text=True,
+                              check=True)
+        total = time.perf_counter() - start
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    return {**out, "cold_process_s": total}
+
+
+def cold_child(task: str) -> None:
+    """In the fresh process: from loading the robot to IPOPT's first plan, as a user would
+    (IPOPT's derivatives and ``evaluate`` build side by side); prints JSON."""
+    start = time.perf_counter()
+    p = problem(task)
+    stated = time.perf_counter()
+    r = Ipopt().solve(p)
+    end = time.perf_counter()
+    print(json.dumps({"cold_success": bool(r.success), "cold_plan_s": end - start,
+                      "cold_state_s": stated - start, "cold_solve_s": r.wall_time}))
+
+
+COLUMNS = {
+    "task": "task", "new_task_s": "new task → evaluate (s)", "new_task_builds": "builds",
+    "ipopt_success": "IPOPT k/n", "ipopt_s": "IPOPT (s)", "ipopt_iterations": "iterations",
+    "ipopt_ms_per_iteration": "ms/iteration", "ipopt_derivative_share": "in derivatives",
+    "hybrid_success": "Hybrid k/n", "hybrid_s": "Hybrid (s)", "hybrid_pso_s": "its swarm (s)",
+    "cold_plan_s": "cold first plan (s)"}
+
+
+def table(rows: list[dict]) -> str:
+    """The rows as a Markdown table (medians; k/n successes)."""
+    def cell(row: dict, key: str) -> str:
+        value = row.get(key)
+        if value is None:
+            return "–"
+        if key in ("ipopt_success", "hybrid_success"):
+            return f"{value}/{row['runs']}"
+        if key == "ipopt_derivative_share":
+            return f"{100 * value:.0f} %"
+        if isinstance(value, float):
+            return f"{value:.2f}" if value < 10 else f"{value:.1f}"
+        return str(value)
+
+    lines = ["| " + " | ".join(COLUMNS.values()) + " |",
+             "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(cell(r, k) for k in COLUMNS) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3, help="solves per solver and task")
+    parser.add_argument("--task", action="append", choices=TASKS, help="default: all")
+    parser.add_argument("--cold", action="append", choices=TASKS,
+                        help="tasks whose cold first plan is measured (default: panda_pair)")
+    parser.add_argument("--out", type=Path, help="directory for planning.md and planning.csv")
+    parser.add_argument("--cold-child", choices=TASKS, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.cold_child:
+        cold_child(args.cold_child)
+        return []
+    if args.repeats < 1:
+        parser.error(f"--repeats must be at least 1, got {args.repeats}")
+    print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, load average "
+          f"{os.getloadavg()[0]:.2f}", flush=True)
+    rows = []
+    for task in args.task or TASKS:
+        row = measure(task, args.repeats)
+        if task in (args.cold or ["panda_pair"]):
+            row.update(cold(task))
+        rows.append(row)
+        print(f"{task}: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
+                                      for k, v in row.items() if k != "task"), flush=True)
+    text = table(rows)
+    print(text)
+    if args.out:
+        import pandas as pd
+
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "planning.md").write_text(text + "\n")
+        pd.DataFrame(rows).to_csv(args.out / "planning.csv", index=False)
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -106,9 +106,9 @@ class ScenarioProblem(Problem):
             pass
 
     def batch_inputs(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The inputs of :attr:`evaluator` and :attr:`batched` for the batch X (m, n_var): X
-        and the task's numbers p, one row per point."""
-        return X, np.broadcast_to(self.parameters.values, (len(X), len(self.parameters.values)))
+        """The inputs of :attr:`batched` for the batch X (m, n_var): X and the task's numbers
+        p as one row, which every point shares."""
+        return X, self.parameters.values[None, :]
 
     def _evaluate_all(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         F, G, T = self.batched(*self.batch_inputs(X))

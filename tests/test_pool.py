@@ -114,3 +114,15 @@ def test_the_pool_has_no_data_race_under_thread_sanitizer(tmp_path):
     run = subprocess.run([str(binary)], capture_output=True, text=True, env=env, timeout=300)
     assert "ThreadSanitizer" not in run.stderr, run.stderr[-3000:]
     assert run.returncode == 0 and run.stdout.startswith("0 wrong batches"), run.stdout
+
+
+@pytest.mark.parametrize("m", [1, 5, 41])
+def test_an_input_of_one_row_is_shared_by_every_point(m, rng):
+    """A problem's parameters: one row, read in place by the pool, broadcast on the map; the
+    bits of the same row repeated m times."""
+    x, p = ca.SX.sym("x", 3), ca.SX.sym("p", 2)
+    fn = compile_function(ca.Function("pool_shared", [x, p], [ca.sin(x) * p[0] + p[1]]))
+    X, P = rng.normal(size=(m, 3)), rng.normal(size=(1, 2))
+    want = BatchedFunction(fn, 1)(X, np.repeat(P, m, axis=0))[0]
+    for threads in (1, 2):
+        np.testing.assert_array_equal(BatchedFunction(fn, threads)(X, P)[0], want)

@@ -19,7 +19,8 @@ class BatchedFunction:
     """``fn`` mapped over batches, bound once per batch size to numpy buffers.
 
     Each argument is passed as an (m, nnz) array whose rows are the column-major nonzeros of one
-    input; each result comes back as an (m, nnz) array, a fresh copy. Inputs must be dense.
+    input, or as one row that every point shares (a problem's parameters); each result comes
+    back as an (m, nnz) array, a fresh copy. Inputs must be dense; m is the first input's.
     A compiled ``fn`` on several threads runs on the persistent pool of :mod:`trajopt.pool`,
     any other on CasADi's threaded map. Batches larger than :data:`CHUNK` points are evaluated
     in pieces of that size (the same bits: each point is evaluated alone).
@@ -61,12 +62,14 @@ class BatchedFunction:
     def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
         m = inputs[0].shape[0]
         if m > CHUNK:
-            pieces = [self(*(x[i:i + CHUNK] for x in inputs)) for i in range(0, m, CHUNK)]
+            pieces = [self(*(x[i:i + CHUNK] if len(x) == m else x for x in inputs))
+                      for i in range(0, m, CHUNK)]
             return [np.concatenate(parts) for parts in zip(*pieces, strict=True)]
         if m > 1 and self._pooled is not None:
             return self._pooled(*inputs)
         _, run, args, res = self._bind(m)
         for a, x in zip(args, inputs, strict=True):
-            a[:] = np.asarray(x, dtype=float).reshape(-1)
+            x = np.asarray(x, dtype=float)
+            a[:] = np.broadcast_to(x.reshape(len(x), -1), (m, a.size // m)).reshape(-1)
         run()
         return [r.reshape(m, -1).copy() for r in res]

@@ -40,7 +40,7 @@ typedef struct {
   tp_release release;
   int m, chunk, helpers, n_in, n_out;
   const double* const* in;
-  const tp_int* nnz_in;
+  const tp_int* stride_in;
   double* const* out;
   const tp_int* nnz_out;
   tp_int sz_arg, sz_res, sz_iw, sz_w;
@@ -91,7 +91,7 @@ static void tp_work(const tp_job* j) {
     if (lo >= j->m) break;
     long hi = lo + j->chunk < j->m ? lo + j->chunk : j->m;
     for (long k = lo; k < hi; ++k) {
-      for (int i = 0; i < j->n_in; ++i) arg[i] = j->in[i] + k * j->nnz_in[i];
+      for (int i = 0; i < j->n_in; ++i) arg[i] = j->in[i] + k * j->stride_in[i];
       for (int i = 0; i < j->n_out; ++i) res[i] = j->out[i] + k * j->nnz_out[i];
       if (j->f(arg, res, iw, w, slot)) atomic_store(&tp_failed, 1);
     }
@@ -163,7 +163,7 @@ static void tp_grow(int wanted) {
 }
 
 int tp_run(tp_fn f, tp_checkout checkout, tp_release release, int threads, int m, int n_in,
-           const double* const* in, const tp_int* nnz_in, int n_out, double* const* out,
+           const double* const* in, const tp_int* stride_in, int n_out, double* const* out,
            const tp_int* nnz_out, tp_int sz_arg, tp_int sz_res, tp_int sz_iw, tp_int sz_w) {
   pthread_once(&tp_once, tp_init);
   pthread_mutex_lock(&tp_call);
@@ -171,7 +171,7 @@ int tp_run(tp_fn f, tp_checkout checkout, tp_release release, int threads, int m
   int helpers = threads - 1 < tp_workers ? threads - 1 : tp_workers;
   if (helpers < 0) helpers = 0;
   tp_job job = {f, checkout, release, m, (m + helpers) / (helpers + 1), helpers, n_in, n_out,
-                in, nnz_in, out, nnz_out, sz_arg, sz_res, sz_iw, sz_w};
+                in, stride_in, out, nnz_out, sz_arg, sz_res, sz_iw, sz_w};
   pthread_mutex_lock(&tp_mu);
   tp_current = job;
   atomic_store(&tp_next, 0);

@@ -75,18 +75,21 @@ class ThreadedBatch:
         self.nnz_in = [fn.nnz_in(i) for i in range(self.n_in)]
         self.nnz_out = [fn.nnz_out(i) for i in range(self.n_out)]
         i64 = ctypes.c_longlong
-        self._nnz_in = (i64 * self.n_in)(*self.nnz_in)
         self._nnz_out = (i64 * self.n_out)(*self.nnz_out)
         self._sizes = (fn.sz_arg(), fn.sz_res(), fn.sz_iw(), fn.sz_w())
 
     def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
+        """The outputs at the rows of the first input; any other input of one row is shared
+        by every point (read in place, not copied)."""
         m = inputs[0].shape[0]
-        ins = [np.ascontiguousarray(x, dtype=float).reshape(m, n)
+        ins = [np.ascontiguousarray(x, dtype=float).reshape(-1, n)
                for x, n in zip(inputs, self.nnz_in, strict=True)]
+        strides = [n if len(x) == m else 0 for x, n in zip(ins, self.nnz_in, strict=True)]
         outs = [np.empty((m, n)) for n in self.nnz_out]
         ptr = ctypes.c_void_p
         status = self._run(*self._symbols, self.threads, m, self.n_in,
-                           (ptr * self.n_in)(*[x.ctypes.data for x in ins]), self._nnz_in,
+                           (ptr * self.n_in)(*[x.ctypes.data for x in ins]),
+                           (ctypes.c_longlong * self.n_in)(*strides),
                            self.n_out, (ptr * self.n_out)(*[r.ctypes.data for r in outs]),
                            self._nnz_out, *self._sizes)
         if status:

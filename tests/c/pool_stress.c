@@ -36,8 +36,8 @@ static void* caller(void* arg) {
     }
     const double* ins[] = {in};
     double* outs[] = {out0, out1};
-    tp_int nnz_in[] = {2}, nnz_out[] = {1, 1};
-    int failed = tp_run(triple, 0, 0, threads, m, 1, ins, nnz_in, 2, outs, nnz_out, 1, 2, 1, 1);
+    tp_int stride_in[] = {2}, nnz_out[] = {1, 1};
+    int failed = tp_run(triple, 0, 0, threads, m, 1, ins, stride_in, 2, outs, nnz_out, 1, 2, 1, 1);
     int bad = failed;
     for (int k = 0; k < m; ++k)
       bad |= out0[k] != 3.0 * in[2 * k] + 1.0 || out1[k] != in[2 * k + 1];
@@ -61,8 +61,8 @@ int main(void) {
   double in[] = {1.0, 0.0, -1.0, 0.0}, o0[2], o1[2];
   const double* ins[] = {in};
   double* outs[] = {o0, o1};
-  tp_int nnz_in[] = {2}, nnz_out[] = {1, 1};
-  if (tp_run(triple, 0, 0, 2, 2, 1, ins, nnz_in, 2, outs, nnz_out, 1, 2, 1, 1) != 1) ++errors;
+  tp_int stride_in[] = {2}, nnz_out[] = {1, 1};
+  if (tp_run(triple, 0, 0, 2, 2, 1, ins, stride_in, 2, outs, nnz_out, 1, 2, 1, 1) != 1) ++errors;
   printf("%d wrong batches of %d\n", errors, CALLERS * ROUNDS);
   return errors != 0;
 }

@@ -5,8 +5,9 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
 ``experiments/configs/panda-pair.toml``):
 
 * **new task**: seconds from stating a task with goals (and θ₀) never used before to its first
-  ``evaluate``, in a process where the task's robot is built; and how many libraries that built
-  (the task's numbers are inputs of the compiled code, so none);
+  ``evaluate`` (of the box's centre; a solve's default guess, a fixed-base IK, comes on top), in
+  a process where the task's robot is built; and how many libraries that built (the task's
+  numbers are inputs of the compiled code, so none);
 * **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): SPEC §4
   successes and the median wall time of ``repeats`` solves; IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
@@ -88,7 +89,7 @@ def measure(task: str, repeats: int) -> dict:
     before = libraries()
     start = time.perf_counter()
     q = ScenarioProblem(new_task(p))  # the scenario's option defaults, as p's
-    q.evaluate(q.default_guess())
+    q.evaluate((q.lower + q.upper) / 2)
     row = {"task": task, "new_task_s": time.perf_counter() - start,
            "new_task_builds": len(libraries() - before)}
     runs = [ipopt.solve(p) for _ in range(repeats)]

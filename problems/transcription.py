@@ -129,6 +129,8 @@ class BezierShooting:
         model, bezier, rollout_model: the kinematic model, the curve and the attitude rollout.
         parameters: the task's numbers (:class:`~problems.parameters.Parameters`); p below.
         clearance: θ → clearances (m) of the checked pairs (:attr:`pair_names`); None without.
+        capsules: the :class:`CapsuleClearances` behind it (None without checks).
+        samples: (τ, order) of the curve samples the expressions take.
         function: (x, t_f, p) → F, G (task and clearance rows), terms.
         evaluator: (x, p) → F, G (with the hull rows), terms, t_f by the time mode: what
             ``evaluate`` computes.

@@ -75,13 +75,11 @@ class Parameters:
 
     def __init__(self, numbers: dict[str, np.ndarray]) -> None:
         self.numbers = dict(numbers)
-        self.names = list(numbers)
-        self.sizes = [int(np.size(v)) for v in numbers.values()]
         self.values = np.concatenate([np.ravel(v) for v in numbers.values()]) \
             if numbers else np.zeros(0)
-        self.symbol = ca.MX.sym("p", int(sum(self.sizes)))
+        self.symbol = ca.MX.sym("p", self.values.size)
         self.symbols: dict[str, ca.MX] = {}
         at = 0
-        for name, size in zip(self.names, self.sizes, strict=True):
-            self.symbols[name] = self.symbol[at:at + size]
-            at += size
+        for name, value in numbers.items():
+            self.symbols[name] = self.symbol[at:at + np.size(value)]
+            at += np.size(value)

@@ -1,8 +1,8 @@
 """Tasks: the end-effector frames each arm must reach at t_f, in Σ_I (SPEC §4).
 
-A task is a kind of goal (``kind``: poses, or a tumbling target) and its numbers
-(:meth:`numbers`: named float vectors). The compiled code takes the numbers as inputs and builds
-the frames from them with the kind's ``frames_of``, which works on numbers and on CasADi symbols
+A task is a kind of goal (poses, or a tumbling target) and its numbers (:meth:`numbers`: named
+float vectors). The compiled code takes the numbers as inputs and builds the frames from them
+with the class's ``frames_of``, which works on numbers and on CasADi symbols
 alike: a new goal of the same kind reuses the code, and a task tied to clock time (the tumbling
 target) differentiates through t_f like every other term.
 """
@@ -55,7 +55,6 @@ class StaticTargets:
     theta_star: np.ndarray
 
     moving = False
-    kind = "poses"
 
     def numbers(self, model: FreeFloatingModel) -> dict[str, np.ndarray]:
         """The goal poses (:func:`pose_numbers`) that fixed-base FK gives at θ*."""
@@ -109,7 +108,6 @@ class PoseTargets:
     poses: tuple[Pose, ...]
 
     moving = False
-    kind = "poses"
 
     def numbers(self, model: FreeFloatingModel) -> dict[str, np.ndarray]:
         """The poses as :func:`pose_numbers`."""
@@ -147,7 +145,6 @@ class TumblingTarget:
     half_size: float
 
     moving = True
-    kind = "tumbling"
 
     def rotation(self, t) -> ca.MX | ca.DM:
         """Target orientation at time t (s), target → Σ_I; the axes start along Σ_I."""

@@ -1,4 +1,5 @@
-"""Solvers: constrained PSO, IPOPT and the PSO → IPOPT hybrid, with one result type.
+"""Solvers: constrained PSO, IPOPT and the PSO → IPOPT hybrid, and peers, behind one contract
+(:class:`Solver`) with one result type.
 
 >>> import problems, solvers
 >>> result = solvers.ConstrainedPSO(max_iterations=50).solve(problems.get("planar_reach"), seed=1)
@@ -7,6 +8,7 @@
 import trajopt  # noqa: F401 (first: it fixes the BLAS kernels before numpy loads)
 
 # isort: split
+from solvers.base import Solver
 from solvers.hybrid import Hybrid
 from solvers.ipopt import Ipopt
 from solvers.peers import CMAES, DifferentialEvolution, PygmoGACO, PymooPSO, PyswarmsPSO
@@ -27,4 +29,4 @@ def make(kind: str, **options):
 
 
 __all__ = ["CMAES", "TYPES", "ConstrainedPSO", "DifferentialEvolution", "Hybrid", "Ipopt",
-           "PygmoGACO", "PymooPSO", "PyswarmsPSO", "Result", "make"]
+           "PygmoGACO", "PymooPSO", "PyswarmsPSO", "Result", "Solver", "make"]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from problems.problem import Problem
 from solvers import options as opt
 from solvers.feasibility import better
@@ -23,7 +25,7 @@ SPEC §4 successes either way."""
 class Hybrid:
     """ConstrainedPSO, then IPOPT from the swarm's best point.
 
-    ``Hybrid(pso={...}, ipopt={...}).solve(problem, seed=...)``.
+    ``Hybrid(pso={...}, ipopt={...}).solve(problem, x0=None, seed=None)``.
 
     Runs :class:`ConstrainedPSO` with the ``pso`` options (with no budget among them, the
     paper's 12,000 evaluations: :data:`SWARM_BUDGET`), then :class:`Ipopt` with the ``ipopt``
@@ -49,12 +51,14 @@ class Hybrid:
                                  f"budget of its own") from None
         self.ipopt = Ipopt(**(ipopt or {}))
 
-    def solve(self, problem: Problem, seed: int | None = None) -> Result:
-        """Swarm with ``seed``, then IPOPT from its best point."""
+    def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
+              seed: int | None = None) -> Result:
+        """Swarm with ``seed`` (``x0``, a point or rows, among its first particles), then IPOPT
+        from its best point."""
         start = time.perf_counter()
         seed = opt.seed(seed)
         self.ipopt.prepare(problem)  # a problem IPOPT cannot take fails before the swarm
-        swarm = self.pso.solve(problem, seed=seed)
+        swarm = self.pso.solve(problem, x0=x0, seed=seed)
         polish = self.ipopt.solve(problem, x0=swarm.x)
         kept = polish if bool(better(polish.f, polish.violation, swarm.f, swarm.violation)) \
             else swarm

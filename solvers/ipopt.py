@@ -143,7 +143,7 @@ class Ipopt:
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})
         return problem, nlp, solver
 
-    def solve(self, problem: Problem, x0: np.ndarray | None = None,
+    def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:
         """Minimise ``problem`` from x0 (default: the problem's default guess), then from
         ``multistart − 1`` random points; returns the best start by Deb's rules."""

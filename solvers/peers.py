@@ -1,4 +1,5 @@
-"""Peer optimisers behind the same ``solve(problem, seed) -> Result`` as ours, for comparisons.
+"""Peer optimisers behind the same ``solve(problem, *, x0, seed) -> Result`` as ours
+(:class:`solvers.base.Solver`), for comparisons.
 
 pyswarms' GlobalBestPSO on a static penalty F + penalty·V, pymoo's PSO (constraints passed as
 inequality constraints), scipy's differential_evolution (a vectorised NonlinearConstraint),
@@ -7,7 +8,9 @@ Each gets a budget of problem evaluations (``max_evaluations``). pyswarms, pymoo
 are the optional extra ``pip install -e ".[peers]"``; constructing a solver whose library is
 missing raises an ImportError that says so. The result's ``success`` is the problem's verdict on
 the point (:func:`solvers.result.judge`), as the peers report no status of their own;
-``violation`` and ``maxcv`` are raw.
+``violation`` and ``maxcv`` are raw. ``x0`` (a point or rows) are the first members of the
+initial population, the rest drawn uniformly over the box with the seed (CMA-ES: its first row
+is the first mean); without it each library draws its population its own way.
 """
 
 from __future__ import annotations
@@ -43,17 +46,22 @@ class _Peer:
         opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
         self.options = o
 
-    def solve(self, problem: Problem, seed: int | None = None) -> Result:
+    def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
+              seed: int | None = None) -> Result:
         """Minimise ``problem`` within ``max_evaluations`` problem evaluations."""
         start = time.perf_counter()
         seed = opt.seed(seed)
+        if x0 is not None:
+            x0 = problem.check_batch(x0, "x0")
+            if np.any(x0 < problem.lower) or np.any(x0 > problem.upper):
+                raise ValueError("x0 has points outside the problem's box")
         count = [0]
 
         def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             count[0] += len(X)
             return problem.evaluate(X)
 
-        x = np.clip(self._minimise(problem, evaluate, seed), problem.lower, problem.upper)
+        x = np.clip(self._minimise(problem, evaluate, x0, seed), problem.lower, problem.upper)
         F, G = problem.evaluate(x[None, :])
         v = float(violation(G)[0])
         feasible = v <= self.options["feasibility_tol"]
@@ -64,8 +72,19 @@ class _Peer:
                       nit=0, nfev=count[0], wall_time=time.perf_counter() - start, seed=seed,
                       solver=self.name)
 
-    def _minimise(self, problem: Problem, evaluate, seed: int | None) -> np.ndarray:
+    def _minimise(self, problem: Problem, evaluate, x0: np.ndarray | None,
+                  seed: int | None) -> np.ndarray:
         raise NotImplementedError
+
+
+def _population(problem: Problem, x0: np.ndarray, size: int, seed: int | None) -> np.ndarray:
+    """``size`` starting points: the rows of x0 (at most ``size``), then uniform draws over the
+    box."""
+    if len(x0) > size:
+        raise ValueError(f"x0 has {len(x0)} rows, more than the population's {size}")
+    rng = np.random.default_rng(seed)
+    rest = rng.uniform(problem.lower, problem.upper, size=(size - len(x0), problem.n_var))
+    return np.vstack([x0, rest])
 
 
 class PyswarmsPSO(_Peer):
@@ -79,7 +98,7 @@ class PyswarmsPSO(_Peer):
         opt.number("penalty", self.options["penalty"])
         _require("pyswarms", "pyswarms")
 
-    def _minimise(self, problem, evaluate, seed):
+    def _minimise(self, problem, evaluate, x0, seed):
         import pyswarms
 
         np.random.seed(seed)  # noqa: NPY002 (pyswarms draws from the global generator)
@@ -90,7 +109,8 @@ class PyswarmsPSO(_Peer):
 
         swarm = pyswarms.single.GlobalBestPSO(
             n_particles=40, dimensions=problem.n_var, bounds=(problem.lower, problem.upper),
-            options={"c1": 1.49445, "c2": 1.49445, "w": 0.7})
+            options={"c1": 1.49445, "c2": 1.49445, "w": 0.7},
+            init_pos=None if x0 is None else _population(problem, x0, 40, seed))
         _, x = swarm.optimize(cost, iters=self.options["max_evaluations"] // 40 - 1,
                               verbose=False)
         return np.asarray(x, dtype=float)
@@ -105,7 +125,7 @@ class PymooPSO(_Peer):
         super().__init__(**options)
         _require("pymoo", "pymoo_pso")
 
-    def _minimise(self, problem, evaluate, seed):
+    def _minimise(self, problem, evaluate, x0, seed):
         from pymoo.algorithms.soo.nonconvex.pso import PSO
         from pymoo.core.problem import Problem as MooProblem
         from pymoo.optimize import minimize
@@ -118,7 +138,9 @@ class PymooPSO(_Peer):
             def _evaluate(self, X, out, *args, **kwargs):
                 out["F"], out["G"] = evaluate(X)
 
-        res = minimize(Wrapped(), PSO(pop_size=40), ("n_evals", self.options["max_evaluations"]),
+        pso = PSO(pop_size=40) if x0 is None else \
+            PSO(pop_size=40, sampling=_population(problem, x0, 40, seed))
+        res = minimize(Wrapped(), pso, ("n_evals", self.options["max_evaluations"]),
                        seed=seed, verbose=False)
         x = res.X if res.X is not None else res.pop.get("X")[0]
         return np.atleast_2d(x)[0]
@@ -132,7 +154,7 @@ class DifferentialEvolution(_Peer):
 
     name = "scipy_de"
 
-    def _minimise(self, problem, evaluate, seed):
+    def _minimise(self, problem, evaluate, x0, seed):
         from scipy.optimize import NonlinearConstraint, differential_evolution
 
         memo: dict = {}
@@ -152,7 +174,9 @@ class DifferentialEvolution(_Peer):
             lambda X: both(X)[0], list(zip(problem.lower, problem.upper, strict=True)),
             seed=seed, constraints=NonlinearConstraint(lambda X: both(X)[1].T, -np.inf, 0.0),
             vectorized=True, maxiter=generations, popsize=popsize, polish=False,
-            updating="deferred", tol=0)
+            updating="deferred", tol=0,
+            init="latinhypercube" if x0 is None
+            else _population(problem, x0, popsize * problem.n_var, seed))
         return res.x
 
 
@@ -168,7 +192,7 @@ class CMAES(_Peer):
         super().__init__(**options)
         _require("cma", "cma_es")
 
-    def _minimise(self, problem, evaluate, seed):
+    def _minimise(self, problem, evaluate, x0, seed):
         import warnings
 
         import cma
@@ -183,7 +207,8 @@ class CMAES(_Peer):
             return memo[np.asarray(u).tobytes()]
 
         budget, used, popsize = self.options["max_evaluations"], 0, None
-        best, best_f, fallback = None, np.inf, np.full(problem.n_var, 0.5)
+        best, best_f = None, np.inf
+        fallback = np.full(problem.n_var, 0.5) if x0 is None else (x0[0] - lower) / width
         rng = np.random.default_rng(seed)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # cma's optional moarchiving
@@ -226,7 +251,7 @@ class PygmoGACO(_Peer):
         super().__init__(**options)
         _require("pygmo", "pygmo_gaco")
 
-    def _minimise(self, problem, evaluate, seed):
+    def _minimise(self, problem, evaluate, x0, seed):
         import pygmo
 
         class Wrapped:
@@ -243,6 +268,9 @@ class PygmoGACO(_Peer):
         size = 40
         generations = max((self.options["max_evaluations"] - size) // size, 1)
         seed = 0 if seed is None else int(seed)
-        population = pygmo.population(pygmo.problem(Wrapped()), size, seed=seed)
+        wrapped = pygmo.problem(Wrapped())
+        population = pygmo.population(wrapped, 0 if x0 is not None else size, seed=seed)
+        for x in () if x0 is None else _population(problem, x0, size, seed):
+            population.push_back(x)  # evaluated once each, as the drawn ones are
         algorithm = pygmo.algorithm(pygmo.gaco(gen=generations, ker=size, seed=seed))
         return np.asarray(algorithm.evolve(population).champion_x, dtype=float)

@@ -60,7 +60,6 @@ DEFAULTS = {
     "initial_guess": True,
     "exact_jacobian": False,
     "constraint_scale": None,
-    "initial_swarm": None,
     "callback": None,
     "progress": False,
     "keep_swarm": False,
@@ -173,7 +172,7 @@ class ConstrainedPSO:
         are as good at the same charge, take half the wall time and need no Jacobian kernel
         compiled: ``results/scenario_swarm_summary.md``.)
         initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
-        swarm. initial_swarm [None] (rows of starting points, the rest drawn uniformly).
+        swarm (after ``solve``'s x0, the rest drawn uniformly).
         target [None] (stop once a feasible f ≤ target); stall_window [None] (stop after this
         many iterations without a better gbest); callback [None] (called with an intermediate
         Result after every iteration; returning True stops the run); progress [False] (a tqdm
@@ -239,27 +238,31 @@ class ConstrainedPSO:
         """SPEC §5's method as the paper states it (``preset="paper"``), with ``options``."""
         return cls(**{**options, "preset": "paper"})
 
-    def solve(self, problem: Problem, seed: int | None = None) -> Result:
-        """Minimise ``problem`` from a swarm drawn with ``np.random.default_rng(seed)``.
+    def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
+              seed: int | None = None) -> Result:
+        """Minimise ``problem`` from a swarm drawn with ``np.random.default_rng(seed)``; ``x0``
+        (a point, or rows of points, in the box; at most ``swarm_size``) are its first
+        particles.
 
         The repair's least squares and SLSQP run on one BLAS thread: a multi-threaded BLAS
         rounds differently with its thread count, and the swarm amplifies that into another
         run (same seed, other result on a machine or a Dask worker with other thread counts)."""
         with threadpool_limits(limits=1, user_api="blas"):
-            run = _Run(self, problem, opt.seed(seed))
+            run = _Run(self, problem, x0, opt.seed(seed))
             return run.result(run.loop())
 
 
 class _Run:
     """The state of one solve: swarm, bests, counters, history."""
 
-    def __init__(self, pso: ConstrainedPSO, problem: Problem, seed: int | None) -> None:
+    def __init__(self, pso: ConstrainedPSO, problem: Problem, x0: np.ndarray | None,
+                 seed: int | None) -> None:
         self.o = o = pso.options
         self.pso, self.problem, self.seed = pso, problem, seed
         self.lower, self.upper = problem.lower, problem.upper
         self.size, self.n = o["swarm_size"], problem.n_var
         scale = _scale(o["constraint_scale"], problem)
-        self.x0 = _initial_swarm(o["initial_swarm"], problem, self.size)
+        self.x0 = _initial_swarm(x0, problem, self.size)
         guess = problem.default_guess() if o["initial_guess"] else None
         if guess is not None:
             guess = np.clip(guess, self.lower, self.upper)[None, :]
@@ -537,10 +540,9 @@ def _scale(s, problem: Problem) -> np.ndarray | None:
 def _initial_swarm(x0, problem: Problem, size: int) -> np.ndarray | None:
     if x0 is None:
         return None
-    x0 = problem.check_batch(x0, "initial_swarm")
+    x0 = problem.check_batch(x0, "x0")
     if len(x0) > size:
-        raise ValueError(f"option initial_swarm has {len(x0)} rows, more than swarm_size "
-                         f"{size}")
+        raise ValueError(f"x0 has {len(x0)} rows, more than swarm_size {size}")
     if np.any(x0 < problem.lower) or np.any(x0 > problem.upper):
-        raise ValueError("option initial_swarm has points outside the problem's box")
+        raise ValueError("x0 has points outside the problem's box")
     return x0

@@ -135,8 +135,8 @@ def test_hybrid_success_is_that_of_the_point_it_returns():
     p = problems.get("planar_reach")
     start = Ipopt(compiled=False).solve(problems.get("planar_reach", position_tol=0.5e-3)).x
     assert p.metrics(start, torques=False)["success"]
-    r = Hybrid(pso={"swarm_size": 2, "initial_swarm": [start, start], "max_evaluations": 2},
-               ipopt={"compiled": False, "max_iterations": 1}).solve(p, seed=0)
+    r = Hybrid(pso={"swarm_size": 2, "max_evaluations": 2},
+               ipopt={"compiled": False, "max_iterations": 1}).solve(p, x0=[start, start], seed=0)
     np.testing.assert_array_equal(r.info["pso"].x, start)
     assert r.info["ipopt"].status == "Maximum_Iterations_Exceeded"
     assert r.info["kept"] == "ipopt" and r.f < r.info["pso"].f * (1 - 1e-3)  # not round-off

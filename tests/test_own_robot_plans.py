@@ -52,6 +52,6 @@ def test_panda_pair_reaches_pose_targets_with_ipopt_and_the_hybrid():
     p = problems.define(pair(), np.concatenate([READY, READY]), poses(STAR),
                         capsule_radius=0.06, base_box=SPACECRAFT_HALF)
     for solver in (Ipopt(compiled=False), Hybrid(ipopt={"compiled": False})):
-        result = solver.solve(p, seed=0) if isinstance(solver, Hybrid) else solver.solve(p)
+        result = solver.solve(p, seed=0)
         assert result.success, (type(solver).__name__, result.status)
         assert_planned(p, result.x)

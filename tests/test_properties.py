@@ -126,12 +126,10 @@ def test_solvers_return_finite_results_or_raise_value_error(name, solver, data):
     seed = data.draw(_seeds())
     start = data.draw(st.one_of(st.none(), arrays(problem, max_rows=5)))
     try:
-        if solver == "ConstrainedPSO":
-            result = solvers.ConstrainedPSO(**pso, initial_swarm=start).solve(problem, seed=seed)
-        elif solver == "Ipopt":
-            result = solvers.Ipopt(**ipopt).solve(problem, x0=start, seed=seed)
-        else:
-            result = solvers.Hybrid(pso=pso, ipopt=ipopt).solve(problem, seed=seed)
+        made = {"ConstrainedPSO": lambda: solvers.ConstrainedPSO(**pso),
+                "Ipopt": lambda: solvers.Ipopt(**ipopt),
+                "Hybrid": lambda: solvers.Hybrid(pso=pso, ipopt=ipopt)}[solver]()
+        result = made.solve(problem, x0=start, seed=seed)
     except ValueError:
         event("ValueError")
         return

@@ -110,10 +110,10 @@ def test_stopping_rules():
     assert r.status == "stall" and r.nit == 15
 
 
-def test_initial_swarm_and_penalty_mode():
+def test_x0_and_penalty_mode():
     p = sphere()
     best = np.array([[0.5, 0.3, 0.3]])
-    r = ConstrainedPSO(max_iterations=1, initial_swarm=best).solve(p, seed=0)
+    r = ConstrainedPSO(max_iterations=1).solve(p, x0=best, seed=0)
     assert r.f == pytest.approx(0.04) and r.feasible
     r = ConstrainedPSO(max_iterations=200, constraint_handling="penalty").solve(p, seed=0)
     assert r.feasible and r.f == pytest.approx(0.04, abs=1e-3)
@@ -149,8 +149,8 @@ def test_bad_options():
         with pytest.raises(ValueError, match=message):
             ConstrainedPSO(**options)
     p = sphere()
-    with pytest.raises(ValueError, match="initial_swarm must have shape"):
-        ConstrainedPSO(initial_swarm=np.zeros((2, 5))).solve(p)
+    with pytest.raises(ValueError, match="x0 must have shape"):
+        ConstrainedPSO().solve(p, x0=np.zeros((2, 5)))
     with pytest.raises(ValueError, match="valid options"):
         Ipopt(maxiter=3)
     with pytest.raises(ValueError, match="x0 must have shape"):

@@ -64,8 +64,8 @@ def test_a_strictly_feasible_point_beats_any_almost_feasible_one():
     q = problems.from_functions(objective, lambda X: np.column_stack(
         [0.5 - X[:, 0], 0.25 - X[:, 1]]), p.lower, p.upper)
     start = np.array([[0.9, 0.9]] + [[0.5 - 1e-7, 0.25 - 1e-7]] * 9)
-    r = ConstrainedPSO.paper(swarm_size=10, initial_swarm=start, max_iterations=1,
-                             mutation=False).solve(q, seed=0)
+    r = ConstrainedPSO.paper(swarm_size=10, max_iterations=1,
+                             mutation=False).solve(q, x0=start, seed=0)
     X = np.vstack(seen)
     _, G = q.evaluate(X)
     strictly = np.all(G <= 0, axis=1)

@@ -60,6 +60,7 @@ DEFAULTS = {
     "initial_guess": True,
     "exact_jacobian": False,
     "constraint_scale": None,
+    "initial_swarm": None,
     "callback": None,
     "progress": False,
     "keep_swarm": False,
@@ -172,7 +173,8 @@ class ConstrainedPSO:
         are as good at the same charge, take half the wall time and need no Jacobian kernel
         compiled: ``results/scenario_swarm_summary.md``.)
         initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
-        swarm (after ``solve``'s x0, the rest drawn uniformly).
+        swarm. initial_swarm [None] (rows of starting points; after ``solve``'s x0, before the
+        guess, the rest drawn uniformly).
         target [None] (stop once a feasible f ≤ target); stall_window [None] (stop after this
         many iterations without a better gbest); callback [None] (called with an intermediate
         Result after every iteration; returning True stops the run); progress [False] (a tqdm
@@ -262,11 +264,16 @@ class _Run:
         self.lower, self.upper = problem.lower, problem.upper
         self.size, self.n = o["swarm_size"], problem.n_var
         scale = _scale(o["constraint_scale"], problem)
-        self.x0 = _initial_swarm(x0, problem, self.size)
+        starts = [rows for rows in (_initial_swarm(x0, problem, "x0"),
+                                    _initial_swarm(o["initial_swarm"], problem,
+                                                   "option initial_swarm")) if rows is not None]
+        if starts and sum(map(len, starts)) > self.size:
+            raise ValueError(f"x0 and option initial_swarm have {sum(map(len, starts))} rows, "
+                             f"more than swarm_size {self.size}")
         guess = problem.default_guess() if o["initial_guess"] else None
         if guess is not None:
-            guess = np.clip(guess, self.lower, self.upper)[None, :]
-            self.x0 = guess if self.x0 is None else np.vstack([self.x0, guess])[: self.size]
+            starts.append(np.clip(guess, self.lower, self.upper)[None, :])
+        self.x0 = np.vstack(starts)[: self.size] if starts else None
         self.rng = np.random.default_rng(seed)
         self.start = time.perf_counter()
         self.ev = Evaluations(problem, scale, o["max_evaluations"], o["max_time"], self.start,
@@ -537,12 +544,11 @@ def _scale(s, problem: Problem) -> np.ndarray | None:
     return s
 
 
-def _initial_swarm(x0, problem: Problem, size: int) -> np.ndarray | None:
+def _initial_swarm(x0, problem: Problem, field: str) -> np.ndarray | None:
+    """Starting points as rows, checked (shape, finite, in the box); None for none."""
     if x0 is None:
         return None
-    x0 = problem.check_batch(x0, "x0")
-    if len(x0) > size:
-        raise ValueError(f"x0 has {len(x0)} rows, more than swarm_size {size}")
+    x0 = problem.check_batch(x0, field)
     if np.any(x0 < problem.lower) or np.any(x0 > problem.upper):
-        raise ValueError("x0 has points outside the problem's box")
+        raise ValueError(f"{field} has points outside the problem's box")
     return x0

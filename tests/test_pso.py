@@ -110,11 +110,16 @@ def test_stopping_rules():
     assert r.status == "stall" and r.nit == 15
 
 
-def test_x0_and_penalty_mode():
+def test_x0_initial_swarm_and_penalty_mode():
     p = sphere()
     best = np.array([[0.5, 0.3, 0.3]])
     r = ConstrainedPSO(max_iterations=1).solve(p, x0=best, seed=0)
     assert r.f == pytest.approx(0.04) and r.feasible
+    r = ConstrainedPSO(max_iterations=1, initial_swarm=best).solve(p, x0=best + 0.1, seed=0)
+    assert r.f == pytest.approx(0.04) and r.feasible
+    with pytest.raises(ValueError, match="have 3 rows, more than swarm_size 2"):
+        ConstrainedPSO(swarm_size=2, initial_guess=False, initial_swarm=best,
+                       max_iterations=1).solve(p, x0=np.vstack([best, best]))
     r = ConstrainedPSO(max_iterations=200, constraint_handling="penalty").solve(p, seed=0)
     assert r.feasible and r.f == pytest.approx(0.04, abs=1e-3)
 

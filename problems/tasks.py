@@ -1,4 +1,4 @@
-"""Tasks: the end-effector frames each arm must reach at t_f, in Σ_I (SPEC §4).
+"""Tasks: the end-effector frames each arm must reach at t_f, in Σ_I (model §4).
 
 A task is a kind of goal (poses, or a tumbling target) and its numbers (:meth:`numbers`: named
 float vectors). The compiled code takes the numbers as inputs and builds the frames from them
@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from trajopt.kinematics import FreeFloatingModel
+from trajopt.pose import Pose
 
 
 @dataclass(frozen=True)
@@ -67,38 +68,6 @@ class StaticTargets:
         return pose_frames(self.numbers(model), model.n_arms, tf)
 
     frames_of = staticmethod(pose_frames)
-
-
-@dataclass(frozen=True)
-class Pose:
-    """A goal pose of one end effector in Σ_I.
-
-    Attributes:
-        position: m, shape (3,).
-        rotation: end-effector frame → Σ_I, a 3×3 rotation matrix.
-    """
-
-    position: np.ndarray
-    rotation: np.ndarray
-
-    def checked(self, field: str) -> Pose:
-        """A float copy, or ValueError naming ``field``: finite, shapes (3,) and (3, 3), and a
-        rotation (orthonormal to 1e-6, determinant +1)."""
-        try:
-            pos = np.array(self.position, dtype=float)
-            rot = np.array(self.rotation, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{field} must hold numbers, got {self!r}") from None
-        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
-            raise ValueError(f"{field}.position must be 3 finite numbers (m), got "
-                             f"{self.position!r}")
-        if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
-            raise ValueError(f"{field}.rotation must be a finite 3x3 matrix, got "
-                             f"{self.rotation!r}")
-        if np.abs(rot.T @ rot - np.eye(3)).max() > 1e-6 or np.linalg.det(rot) < 0:
-            raise ValueError(f"{field}.rotation is not a rotation (RᵀR = I, det R = +1 to "
-                             f"1e-6), got {rot.tolist()!r}")
-        return Pose(pos, rot)
 
 
 @dataclass(frozen=True)

@@ -3,12 +3,15 @@
 Real URDFs carry more than arms: gripper fingers (prismatic), heads and torso joints, continuous
 joints. :class:`Robot` locks the joints it is told to (Pinocchio's reduced model, at their neutral
 value or a given one) and reads continuous joints as revolute joints with a documented range, so
-that θ holds one angle per moving joint.
+that θ holds one angle per moving joint; or plans the joints it is given (``joints=``) and locks
+the rest. A joint that moves but belongs to no arm is warned about (an error with
+``strict=True``): it is usually one that should have been locked.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,10 +20,15 @@ import numpy as np
 import pinocchio as pin
 
 from trajopt import urdf as urdf_text
+from trajopt.pose import Pose
 
 REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 CONTINUOUS_RANGE = math.pi  # rad: a continuous joint moves in [−π, π] unless told otherwise
+
+
+class UnassignedJointWarning(UserWarning):
+    """A joint moves but no end-effector frame lies below it (see :class:`Robot`)."""
 
 
 @dataclass(frozen=True)
@@ -48,6 +56,8 @@ class Robot:
         locked_joints: joints held fixed and removed from θ (grippers, heads, torso lifts): a
             sequence of joint names, held at their neutral value (0), or a mapping from name to
             the value to hold (rad or m).
+        joints: the joints to plan, by name; every other joint is locked (at 0, or at its value
+            in a ``locked_joints`` mapping). Default: every joint that ``locked_joints`` leaves.
         name: a short name for messages and cache keys (default: the file's stem).
         arm_names: one short name per arm (default: each end-effector frame's name without a
             trailing ``_ee``); they label the per-arm columns of the metrics.
@@ -55,6 +65,8 @@ class Robot:
             velocity limits (which are often an arm's hardware limits, not a planning bound).
         continuous_range: a continuous joint (no position limits in URDF) moves as a revolute
             joint in [−continuous_range, +continuous_range], rad (default π: one turn).
+        strict: a joint that moves but belongs to no arm (no end-effector frame below it) is an
+            error instead of an :class:`UnassignedJointWarning`.
 
     A prismatic, planar, spherical or floating joint that is not locked is an error; so are
     unknown names in ``locked_joints`` and a missing end-effector frame (the message lists the
@@ -72,6 +84,8 @@ class Robot:
         arm_names: Sequence[str] | None = None,
         vel_limit: float | np.ndarray | None = None,
         continuous_range: float = CONTINUOUS_RANGE,
+        joints: Sequence[str] | None = None,
+        strict: bool = False,
     ) -> None:
         self.urdf = Path(urdf)
         self.name = name or self.urdf.stem
@@ -86,6 +100,8 @@ class Robot:
             model = pin.buildModelFromXML(xml, pin.JointModelFreeFlyer())
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f"{self.urdf}: cannot be parsed as URDF: {exc}") from exc
+        if joints is not None:
+            locked_joints = self._all_but(model, joints, locked_joints)
         model = self._locked(model, locked_joints)
         model.gravity = pin.Motion.Zero()
         for i in range(2, model.njoints):
@@ -132,6 +148,32 @@ class Robot:
                              f"end-effector frame, got {arm_names!r}")
         self.arms = tuple(self._arm(frame, arm)
                           for frame, arm in zip(ee_frames, arm_names, strict=True))
+        on_arms = {j for arm in self.arms for j in arm.joints}
+        spare = [name for j, name in enumerate(self.joint_names) if j not in on_arms]
+        if spare:
+            message = (f"{self.urdf}: joint(s) {spare} move but belong to no arm (no "
+                       f"end-effector frame of {list(ee_frames)} lies below them); lock them "
+                       f"with locked_joints=[...], or name the joints to plan with joints=[...]")
+            if strict:
+                raise ValueError(message)
+            warnings.warn(message, UnassignedJointWarning, stacklevel=2)
+
+    def _all_but(self, model: pin.Model, joints: Sequence[str],
+                 locked: Sequence[str] | Mapping[str, float]) -> dict:
+        """The lock mapping that leaves exactly ``joints`` free (values from ``locked``)."""
+        if isinstance(joints, str) or not len(joints):
+            raise ValueError(f"joints must be a non-empty list of joint names, got {joints!r}")
+        valid = [model.names[i] for i in range(2, model.njoints)]
+        unknown = [j for j in joints if j not in valid]
+        if unknown:
+            raise ValueError(f"{self.urdf}: joints names unknown joint(s) {unknown}; the joints "
+                             f"are {valid}")
+        values = dict(locked) if isinstance(locked, Mapping) else dict.fromkeys(locked)
+        both = [j for j in joints if j in values]
+        if both:
+            raise ValueError(f"{self.urdf}: joint(s) {both} are both in joints and in "
+                             f"locked_joints")
+        return {name: values.get(name) for name in valid if name not in joints}
 
     def _locked(self, model: pin.Model, locked: Sequence[str] | Mapping[str, float]) -> pin.Model:
         """``model`` with the ``locked`` joints removed (Pinocchio's reduced model)."""
@@ -198,6 +240,19 @@ class Robot:
             q[3:7] = (x, y, z, w)
         q[7:] = theta
         return q
+
+    def ee_poses(self, theta: np.ndarray) -> list[Pose]:
+        """The end effectors' poses at joint angles θ (rad, in the order of
+        :attr:`joint_names`) with the base held at the origin of Σ_I (fixed-base forward
+        kinematics), one :class:`~trajopt.pose.Pose` per arm: goals for a task."""
+        theta = np.asarray(theta, dtype=float)
+        if theta.shape != (self.n_joints,) or not np.all(np.isfinite(theta)):
+            raise ValueError(f"theta must be {self.n_joints} finite joint angles (rad), got "
+                             f"shape {theta.shape}")
+        data = self.model.createData()  # its own: safe beside other threads
+        pin.framesForwardKinematics(self.model, data, self.configuration(theta))
+        return [Pose(np.array(data.oMf[arm.ee_frame].translation),
+                     np.array(data.oMf[arm.ee_frame].rotation)) for arm in self.arms]
 
     def __repr__(self) -> str:
         return (f"Robot({self.name!r}, n_joints={self.n_joints}, "

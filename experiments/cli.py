@@ -85,6 +85,15 @@ def _parser() -> argparse.ArgumentParser:
                    default=None, help="file format (repeat for several; default both)")
     p.set_defaults(handler=_figures)
 
+    p = sub.add_parser("robot", help="list a URDF's joints, links and a lock list",
+                       description="List a URDF's joints (type, limits, links), its links, the "
+                       "candidate end-effector links and the joints to lock so that only the "
+                       "chains to the given end effectors move.")
+    p.add_argument("urdf", type=Path, metavar="URDF")
+    p.add_argument("--ee", dest="ee_frames", action="append", default=[], metavar="LINK",
+                   help="an end-effector link (repeat for each arm)")
+    p.set_defaults(handler=_robot)
+
     p = sub.add_parser("animate", help="write the motion of a run as a GIF",
                        description="Animate a run's motion (base box, arm capsules, targets) "
                        "into RUN_DIR/figures/<run>/motion.gif.")
@@ -94,6 +103,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="the GIF's path")
     p.set_defaults(handler=_animate)
     return parser
+
+
+def _robot(args) -> int:
+    from trajopt.survey import survey
+
+    print(survey(args.urdf, args.ee_frames))
+    return 0
 
 
 def _positive(text: str) -> int:

@@ -46,7 +46,7 @@ VARIANTS = {
     "no_restarts": {"restarts": False},
     "no_epsilon": {"epsilon_control": 0.0},
 }
-"""Options of each row: the default swarm, the paper's (SPEC §5), the default without one part."""
+"""Options of each row: the default swarm, the paper's (model §5), the default without one part."""
 
 PEERS = {"cma_es": "cma_es", "pygmo_gaco": "pygmo_gaco", "scipy_de": "scipy_de",
          "pymoo_pso": "pymoo_pso", "pyswarms": "pyswarms"}

@@ -8,7 +8,7 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
   ``evaluate`` (of the box's centre; a solve's default guess, a fixed-base IK, comes on top), in
   a process where the task's robot is built; and how many libraries that built (the task's
   numbers are inputs of the compiled code, so none);
-* **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): SPEC §4
+* **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): model §4
   successes and the median wall time of ``repeats`` solves; IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
   Lagrangian Hessian);

@@ -3,7 +3,7 @@ of its parts buys there (ablation).
 
 Every run: default options except the variant's, at most ``--evaluations`` evaluations
 (derivatives charged: n_var per Jacobian by differences, n_var + 1 per exact row). Success is
-SPEC §4's (:meth:`~problems.scenario.ScenarioProblem.succeeded`). Writes
+model §4's (:meth:`~problems.scenario.ScenarioProblem.succeeded`). Writes
 ``results/<stem>_runs.csv`` (one row per run) and ``results/<stem>_summary.{csv,md}`` (per
 scenario and variant: successes, median Φ_int in deg², the objective's median and quartiles,
 median wall time) and prints the summary. The issue 9 target: the default swarm, 10 seeds,
@@ -49,7 +49,7 @@ without the default guess in its initial swarm."""
 
 
 def run(variant: str, name: str, seed: int, evaluations: int, threads: int) -> dict:
-    """One run (evaluations on ``threads`` threads) and the SPEC §4 metrics of its returned
+    """One run (evaluations on ``threads`` threads) and the model §4 metrics of its returned
     point."""
     p = problem_of(name, {}, threads)  # built once per process
     r = ConstrainedPSO(max_evaluations=evaluations, **VARIANTS[variant]).solve(p, seed=seed)
@@ -96,7 +96,7 @@ def write_summary(runs: pd.DataFrame, out: Path, stem: str, evaluations: int) ->
     write_table(table, out, f"{stem}_summary",
                 f"The constrained swarm on the scenarios, {runs['seed'].nunique()} seeds, at most "
                 f"{evaluations:,} evaluations per run (derivatives included: n_var per Jacobian "
-                "by differences, n_var + 1 per exact row); success: SPEC §4 (e_p ≤ 5 mm, "
+                "by differences, n_var + 1 per exact row); success: model §4 (e_p ≤ 5 mm, "
                 "e_o ≤ 0.5° on every arm, every constraint met).", floatfmt=".4g",
                 shown=shown(table))
     return table

@@ -2,7 +2,7 @@
 
 Reads the summary table of a sweep (``trajopt run peers``: per scenario × solver) and the
 per-variant summaries of :mod:`experiments.bench_constrained` runs (CEC 2006, one or more files),
-and writes ``<out>/comparison.{csv,md}``: one row per solver; per scenario its SPEC §4 success
+and writes ``<out>/comparison.{csv,md}``: one row per solver; per scenario its model §4 success
 count, objective median with its quartiles, best (successful) objective, median evaluations and
 median wall time; on CEC 2006 its success count and the problems it never solved. A solver with
 no row in one source has empty cells there (IPOPT and the Hybrid need an NLP view with exact
@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     table = comparison(sweep, cec)
     write_table(table, args.out, "comparison",
                 f"Every solver on the same problem functions, budgets and seeds: the scenarios "
-                f"from {args.sweep} (success per SPEC §4; medians over finished runs; best = "
+                f"from {args.sweep} (success per model §4; medians over finished runs; best = "
                 f"lowest objective of a successful run), CEC 2006 without g20 from "
                 f"{', '.join(map(str, args.cec))} (CEC criterion). Empty: not run (IPOPT and the "
                 "Hybrid need an NLP view with exact derivatives, which the CEC functions lack).",

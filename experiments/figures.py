@@ -1,4 +1,4 @@
-"""Figures of a run (SPEC §7), from the run files alone: PNG and PDF, degrees and seconds.
+"""Figures of a run (model §7), from the run files alone: PNG and PDF, degrees and seconds.
 
 For a chosen run: convergence (the best cost per PSO iteration over the scenario's seeds, median
 and interquartile band, with IPOPT's per-iteration trace beside it), joint angles per arm, joint

@@ -1,4 +1,4 @@
-"""Tables of a run directory, per scenario × solver (SPEC §7), from the run files alone.
+"""Tables of a run directory, per scenario × solver (model §7), from the run files alone.
 
 ``tables/runs.csv`` has one row per run (display units; ``d_min_nodes_m`` is the smallest
 clearance over every rollout node, where ``d_min_m`` is over the collision-check times).
@@ -140,7 +140,7 @@ def write_tables(run_dir: Path) -> pd.DataFrame:
     out = run_dir / "tables"
     out.mkdir(exist_ok=True)
     table.to_csv(out / "runs.csv", index=False)
-    caption = (f"{run_dir.name}: per scenario × solver; success per SPEC §4 (successful of all "
+    caption = (f"{run_dir.name}: per scenario × solver; success per model §4 (successful of all "
                "runs); objective = Φ_int (deg²) or t_f (s), median [25 %, 75 % quantiles] over "
                "finished runs; other columns are medians over finished "
                "runs; best = lowest objective of a successful run; replay = largest end-effector "

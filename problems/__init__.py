@@ -1,4 +1,4 @@
-"""Planning problems: the scenarios of SPEC §4, your own robot and task (:func:`define`), and
+"""Planning problems: the scenarios of model §4, your own robot and task (:func:`define`), and
 problems from plain Python functions.
 
 >>> import problems

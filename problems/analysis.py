@@ -1,4 +1,4 @@
-"""The analysis of a solution x: its motion, clearances, torques, metrics and SPEC §4 success,
+"""The analysis of a solution x: its motion, clearances, torques, metrics and model §4 success,
 computed once for the tables, the figures and the replays.
 
 Success, in every table: e_p ≤ 5 mm and e_o ≤ 0.5° on every arm (and ≤ 1 mm/s velocity error for
@@ -57,7 +57,7 @@ def task_metrics(term_names: list[str], arms: list[str], objective: str, F: floa
 
 
 def succeeded(m: dict, physical: np.ndarray, phi_f_max: float | None) -> bool:
-    """SPEC §4 success of metrics ``m`` with the physical constraint rows ``physical`` (G ≤ 0:
+    """model §4 success of metrics ``m`` with the physical constraint rows ``physical`` (G ≤ 0:
     clearances and limit conditions); ``phi_f_max`` (rad) for a reactionless task, else None."""
     ok = m["e_p"] <= SUCCESS["position"]
     ok &= m.get("e_o", 0.0) <= SUCCESS["orientation"]

@@ -1,4 +1,4 @@
-"""The scenarios of SPEC §4, stated through :func:`problems.statement.statement` like any user's."""
+"""The scenarios of model §4, stated by :func:`problems.statement.statement` like any user's."""
 
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
               end="velocity", defaults={"tf_mode": "variable", "tf_bounds": (20.0, 120.0)}),
     statement("single_arm_reach", "single_arm", rad(*ARM0), rad(*STAR_A),
               "phi_int", "single-arm robot, arm a to the pose of θ*ᵃ; min Φ_int"),
-    # SPEC §4 names θ* = (100°, −40°); with the base floating, that point lies beyond what a
+    # model §4 names θ* = (100°, −40°); with the base floating, that point lies beyond what a
     # degree-6 curve reaches within ±170° (best e_p 0.173 m, by the PSO and IPOPT alike), so
     # the nearest reachable target is used: joint 2 at −60°.
     statement("planar_reach", "planar2", rad(30.0, 60.0), rad(100.0, -60.0),

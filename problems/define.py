@@ -1,4 +1,4 @@
-"""Your own robot, your own task (SPEC §10): ``define(robot, theta0, targets, objective)``, and
+"""Your own robot, your own task (model §10): ``define(robot, theta0, targets, objective)``, and
 the same from an experiment config's scenario table (:func:`from_table`).
 
 Both state the task through :func:`problems.statement.statement`, which checks every field, and
@@ -25,7 +25,7 @@ def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose
            reactionless: bool = False, capsule_radius: float = CAPSULE_RADIUS,
            capsule_links: Sequence[int] | object = DEFAULT,
            base_box: Sequence[float] | None = None, **options) -> ScenarioProblem:
-    """A planning problem for any robot, with everything of a bundled scenario (SPEC §8, §10).
+    """A planning problem for any robot, with everything of a bundled scenario (model §8, §10).
 
     Args:
         robot: a :class:`~trajopt.robot.Robot` (for instance from your URDF, or arms mounted with

@@ -89,7 +89,7 @@ class TaskOptions:
 
 @dataclass(frozen=True)
 class TranscriptionOptions:
-    """How the motion is transcribed (SPEC §3).
+    """How the motion is transcribed (model §3).
 
     Attributes:
         degree: Bézier degree n ≥ 5.

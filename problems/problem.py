@@ -1,4 +1,4 @@
-"""The optimisation problem interface shared by every solver (SPEC §8).
+"""The optimisation problem interface shared by every solver (model §8).
 
 A problem is a box [lower, upper] of ``n_var`` variables, a batched objective F and ``n_con``
 inequality constraints G, feasible where G ≤ 0. Solvers never look further than this, so a
@@ -22,7 +22,7 @@ class NLP:
     """The NLP view of a problem: minimise f(z) s.t. g(z) ≤ 0, lbz ≤ z ≤ ubz (CasADi MX).
 
     ``z`` is x, plus t_f as a last entry when the problem's time mode is ``"rule"`` and t_f
-    matters (the NLP treats t_f as a variable with smooth limit conditions, SPEC §3). ``f`` is
+    matters (the NLP treats t_f as a variable with smooth limit conditions, model §3). ``f`` is
     the formulation's cost, scaled for the solver. ``p`` holds the problem's numbers (the
     task's, for a scenario) as parameters of f and g, with the values ``p_value``: NLPs that
     differ only in them share their compiled derivatives.
@@ -96,7 +96,7 @@ class Problem:
 
     def succeeded(self, x: np.ndarray) -> bool | None:
         """Whether the point x meets this problem's own success criteria; None when it has none
-        beyond G ≤ 0 (then a solver's feasibility decides). Scenarios use SPEC §4."""
+        beyond G ≤ 0 (then a solver's feasibility decides). Scenarios use model §4."""
         return None
 
     has_jacobian: bool = False

@@ -1,4 +1,4 @@
-"""Scenario problems (SPEC §4, §8): a statement, transcribed, as a :class:`Problem`.
+"""Scenario problems (model §4, §8): a statement, transcribed, as a :class:`Problem`.
 
 :class:`ScenarioProblem` joins the three parts of a trajectory problem: the statement
 (:class:`~problems.statement.Scenario`: robot, initial state, task, objective, geometry), its
@@ -164,7 +164,7 @@ class ScenarioProblem(Problem):
         return np.array(self.clearance.map(len(theta))(np.asarray(theta).T))
 
     def metrics(self, x: np.ndarray, torques: bool = True) -> dict:
-        """The table's columns for x (SI units, rad) and ``success`` per SPEC §4.
+        """The table's columns for x (SI units, rad) and ``success`` per model §4.
 
         Keys: ``objective`` (the physical objective), ``F`` (the formulation's cost),
         ``violation`` (largest G row, 0 if feasible), ``feasible``, per arm ``e_p_<arm>`` (m),
@@ -178,7 +178,7 @@ class ScenarioProblem(Problem):
         return self.analyse(x, motion=torques).metrics
 
     def succeeded(self, x: np.ndarray) -> bool:
-        """SPEC §4 success of x (``metrics(x)["success"]``): what solvers report as success."""
+        """model §4 success of x (``metrics(x)["success"]``): what solvers report as success."""
         return self.metrics(x, torques=False)["success"]
 
     def analyse(self, x: np.ndarray, motion: bool = True) -> Analysis:
@@ -258,7 +258,7 @@ class ScenarioProblem(Problem):
         return self.bezier.straight_line(theta_f, tf)
 
     def default_guess(self) -> np.ndarray:
-        """SPEC §6: θ_f from the fixed-base IK of the goals at :meth:`guess_time`, interior
+        """model §6: θ_f from the fixed-base IK of the goals at :meth:`guess_time`, interior
         points on the straight line; clipped to the box (a θ0 on a joint limit puts the
         line's first control points a rounding error outside it)."""
         tf = self.guess_time()

@@ -1,4 +1,4 @@
-"""The statement of a planning problem (SPEC §4, §10): what is to be planned, not how.
+"""The statement of a planning problem (model §4, §10): what is to be planned, not how.
 
 A :class:`Scenario` holds a robot, its initial joint angles, the task (one goal frame per arm),
 the objective and the collision geometry; :func:`statement` checks every field once, naming it,
@@ -75,7 +75,7 @@ def statement(name: str, robot: str | Robot, theta0: np.ndarray,
     """A validated :class:`Scenario` (see :func:`define` for the fields).
 
     ``robot`` may be a bundled robot's name; then ``capsule_links`` defaults to links 3–7 and
-    ``base_box`` to DASR-7's 1 m cube, as in SPEC §4.
+    ``base_box`` to DASR-7's 1 m cube, as in model §4.
     """
     r = _robot(robot)
     if not isinstance(name, str) or not name:

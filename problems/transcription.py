@@ -1,4 +1,4 @@
-"""Bézier single shooting (SPEC §3, §6): a statement → CasADi expressions of x and t_f.
+"""Bézier single shooting (model §3, §6): a statement → CasADi expressions of x and t_f.
 
 The joint path is a Bézier curve per joint (:class:`~trajopt.bezier.BezierJoints`: degree, end
 conditions, t_f mode); the base attitude is rolled out in normalised time

@@ -1,4 +1,4 @@
-"""PSO, then IPOPT from the swarm's best point (SPEC §6): global search, exact polish."""
+"""PSO, then IPOPT from the swarm's best point (model §6): global search, exact polish."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ particles × 300 iterations; the default swarm spends most of them on its local 
 differences). IPOPT then costs about as much as after a longer search: in ``results/paper`` (10
 seeds × 4 scenarios) the hybrid's median wall time is 0.26–0.60 of multistart IPOPT's, against
 0.67–1.6 after the default swarm's 300 iterations (56,000–207,000 evaluations), with 40 of 40
-SPEC §4 successes either way."""
+model §4 successes either way."""
 
 
 class Hybrid:

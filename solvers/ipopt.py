@@ -1,4 +1,4 @@
-"""IPOPT through CasADi on a problem's NLP view, with exact derivatives (SPEC §6).
+"""IPOPT through CasADi on a problem's NLP view, with exact derivatives (model §6).
 
 Needs a problem with an NLP view (``Problem.nlp()``; every scenario has one): the same CasADi
 expressions that the swarm evaluates, differentiated exactly. Modes: from the problem's default

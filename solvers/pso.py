@@ -1,4 +1,4 @@
-"""Constrained particle swarm optimisation (SPEC §5) and the additions that make it competitive.
+"""Constrained particle swarm optimisation (model §5) and the additions that make it competitive.
 
 The velocity/position update is a pure function of arrays (:func:`pso_step`); "which point is
 better" is :mod:`solvers.feasibility` (Deb's rules, at an ε-level); every problem call goes
@@ -8,7 +8,7 @@ bests, the success-rate inertia weight of Nickabadi et al. (2011), stagnation ha
 beyond the paper, each switchable for the ablation — an ε-level schedule, Gauss–Newton repair of
 infeasible particles, an SQP local search from the best point, and restarts.
 
-``ConstrainedPSO.paper()`` (or ``preset="paper"``) is SPEC §5 exactly, without the additions.
+``ConstrainedPSO.paper()`` (or ``preset="paper"``) is model §5 exactly, without the additions.
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ PRESETS = {
               "repair": False, "local_search": False, "restarts": False,
               "initial_guess": False},
 }
-"""Option sets that ``preset`` selects before the options given: ``"paper"`` is SPEC §5 as the
+"""Option sets that ``preset`` selects before the options given: ``"paper"`` is model §5 as the
 paper states it (Deb's rules throughout; on stagnation the worst particle becomes a Gaussian
 mutation of gbest, σ = mutation_scale · width, and a share is re-seeded)."""
 
@@ -80,7 +80,7 @@ VIOLATION_GAIN = 1e-3
 """An infeasible gbest that lowers its violation by less than this share is not progress."""
 
 DEFAULT_ITERATIONS = 300
-"""Iterations of a run given no budget at all (SPEC §5's T)."""
+"""Iterations of a run given no budget at all (model §5's T)."""
 
 BUDGETS = ("max_iterations", "max_evaluations", "max_time")
 """The budget options: only those given apply."""
@@ -237,7 +237,7 @@ class ConstrainedPSO:
 
     @classmethod
     def paper(cls, **options) -> ConstrainedPSO:
-        """SPEC §5's method as the paper states it (``preset="paper"``), with ``options``."""
+        """model §5's method as the paper states it (``preset="paper"``), with ``options``."""
         return cls(**{**options, "preset": "paper"})
 
     def solve(self, problem: Problem, *, x0: np.ndarray | None = None,

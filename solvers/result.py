@@ -19,7 +19,7 @@ class Result:
             constraint holds without slack).
         feasible: V ≤ the solver's feasibility tolerance.
         success: the solver ended normally and ``x`` meets the problem's success criteria: for
-            a scenario ``metrics(x)["success"]`` (SPEC §4; so a penalty formulation never
+            a scenario ``metrics(x)["success"]`` (model §4; so a penalty formulation never
             claims an unreachable target), for other problems feasibility (see :func:`judge`).
         status: a short code: ``"max_iterations"``, ``"max_evaluations"``, ``"max_time"``,
             ``"target"``, ``"stall"``, ``"callback"``, ``"interrupted"``, or IPOPT's return status.

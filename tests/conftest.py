@@ -35,7 +35,7 @@ def rollout(name: str, base: str = "floating", degree: int = 7, steps: int = 20)
 
 
 def theta0(name: str) -> np.ndarray:
-    """The SPEC §4 initial configuration of a robot, rad."""
+    """The model §4 initial configuration of a robot, rad."""
     return {"dasr7": np.concatenate([THETA0_ARM, THETA0_ARM]), "single_arm": THETA0_ARM,
             "planar2": np.deg2rad([30.0, 60.0])}[name]
 

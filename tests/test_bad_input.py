@@ -1,5 +1,5 @@
 """Bad input to problems, solvers and robots: a ValueError naming the field (and the file)
-before any work, and success claimed only where SPEC §4 grants it."""
+before any work, and success claimed only where model §4 grants it."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def unreachable(formulation: str = "penalty"):
-    """planar_reach with SPEC §4's θ* = (100°, −40°): beyond reach (e_p ≥ 0.17 m)."""
+    """planar_reach with model §4's θ* = (100°, −40°): beyond reach (e_p ≥ 0.17 m)."""
     scenario = replace(SCENARIOS["planar_reach"], name="planar_unreachable",
                        task=StaticTargets(np.deg2rad([100.0, -40.0])))
     return ScenarioProblem(scenario, formulation=formulation, compiled=False)
@@ -45,7 +45,7 @@ def test_success_agrees_with_metrics_on_a_reachable_penalty_problem():
     problem = problems.get("planar_reach", formulation="penalty", compiled=False)
     result = solvers.Ipopt(compiled=False).solve(problem)
     metrics = problem.metrics(result.x, torques=False)
-    assert metrics["e_p"] <= 5e-3  # reached, by the SPEC §4 measure
+    assert metrics["e_p"] <= 5e-3  # reached, by the model §4 measure
     assert result.success is True and metrics["success"] is True
 
 

@@ -15,7 +15,7 @@ def test_scenario_benchmark_writes_runs_and_summary(tmp_path):
     runs = pd.read_csv(tmp_path / "s_runs.csv")
     assert len(runs) == 6 and (runs["evaluations"] <= 800).all()
     njev = runs.groupby("variant")["njev"].min()
-    assert njev["paper"] == 0  # SPEC §5: no derivatives
+    assert njev["paper"] == 0  # model §5: no derivatives
     assert njev["default"] == 0 and njev["exact_jacobian"] > 0  # differences unless asked
     for variant, g in runs.groupby("variant"):
         row = table[table["variant"] == variant].iloc[0]

@@ -1,4 +1,4 @@
-"""Bézier joint curves (SPEC §3): derivatives, boundary conditions, convex-hull limits, t_f rule."""
+"""Bézier joint curves (model §3): derivatives, end conditions, convex-hull limits, t_f rule."""
 
 from __future__ import annotations
 

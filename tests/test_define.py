@@ -1,4 +1,4 @@
-"""problems.define: a user's robot and task become a Problem like a bundled scenario (SPEC §10)."""
+"""problems.define: a user's robot and task become a Problem like a bundled scenario (model §10)."""
 
 from __future__ import annotations
 

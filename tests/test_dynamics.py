@@ -1,4 +1,4 @@
-"""Free-floating torques replayed through Pinocchio's forward dynamics (seed Eq. 2, SPEC §1)."""
+"""Free-floating torques replayed through Pinocchio's forward dynamics (seed Eq. 2, model §1)."""
 
 from __future__ import annotations
 

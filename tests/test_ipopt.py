@@ -131,7 +131,7 @@ def test_hybrid_success_is_that_of_the_point_it_returns():
     """The path built on purpose: the swarm stage returns a successful point (the optimum of a
     tighter reach, e_p = 0.5 mm, which it is given as its whole swarm and budget); IPOPT from
     there stops at its 1-iteration cap at a better point. The hybrid keeps that point and reports
-    its SPEC §4 success (it used to report the cap)."""
+    its model §4 success (it used to report the cap)."""
     p = problems.get("planar_reach")
     start = Ipopt(compiled=False).solve(problems.get("planar_reach", position_tol=0.5e-3)).x
     assert p.metrics(start, torques=False)["success"]
@@ -166,7 +166,7 @@ def test_pso_reaches_the_planar_optimum_in_most_seeds():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["dual_arm_reach", "dual_arm_capture"])
 def test_hybrid_succeeds_on_the_dual_arm_scenarios(name):
-    """From the PSO's best point IPOPT converges to a SPEC §4 success (a first run also builds
+    """From the PSO's best point IPOPT converges to a model §4 success (a first run also builds
     the problem's compiled derivatives: a few minutes)."""
     p = problems.get(name)
     r = Hybrid(ipopt={"max_iterations": 1000}).solve(p, seed=0)  # the swarm: 12,000

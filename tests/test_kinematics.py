@@ -1,4 +1,4 @@
-"""The CasADi free-floating model against Pinocchio on random configurations (SPEC §1)."""
+"""The CasADi free-floating model against Pinocchio on random configurations (model §1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Configs that define a robot and a task (SPEC §10): checked before work, planned end to end."""
+"""Configs that define a robot and a task (model §10): checked before work, planned end to end."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Planning for real robots end to end: define, solve, SPEC §4 success, Pinocchio replay."""
+"""Planning for real robots end to end: define, solve, model §4 success, Pinocchio replay."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def kinova_reach(targets) -> problems.ScenarioProblem:
 
 
 def assert_planned(p: problems.ScenarioProblem, x: np.ndarray) -> None:
-    """SPEC §4 success, and the plan replayed by Pinocchio with zero momentum ends where the
+    """model §4 success, and the plan replayed by Pinocchio with zero momentum ends where the
     CasADi rollout says (≤ 1e-6 m and rad)."""
     m = p.metrics(x, torques=False)
     assert m["success"], {k: m[k] for k in ("e_p", "e_o", "violation")}

@@ -1,4 +1,4 @@
-"""Scenario problems (SPEC §4, §8): well-posed tasks, consistent evaluation, replay, bad input."""
+"""Scenario problems (model §4, §8): well-posed tasks, consistent evaluation, replay, bad input."""
 
 from __future__ import annotations
 

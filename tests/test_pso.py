@@ -1,4 +1,4 @@
-"""The constrained PSO (SPEC §5): its rules one by one, reproducibility, budgets, benchmarks."""
+"""The constrained PSO (model §5): its rules one by one, reproducibility, budgets, benchmarks."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The constrained PSO's promises: honest feasibility, budgets used in full, the repair step, the
-paper preset (SPEC §5), reproducibility with the derivative-based additions."""
+paper preset (model §5), reproducibility with the derivative-based additions."""
 
 from __future__ import annotations
 
@@ -302,7 +302,7 @@ def test_local_search_runs_every_period_without_stagnation(period):
     ("dual_arm_reactionless", 0), ("dual_arm_reactionless", 4),
     ("dual_arm_reactionless", 5), ("dual_arm_reactionless", 9)])
 def test_default_swarm_solves_the_scenarios(name, seed):
-    """Issue 9's target on some seeds (experiments/bench_scenarios runs ten): SPEC §4 success
+    """Issue 9's target on some seeds (experiments/bench_scenarios runs ten): model §4 success
     within 50,000 evaluations, and Φ_int ≤ 1 deg² on dual_arm_reach."""
     p = problems.get(name)
     r = ConstrainedPSO(max_evaluations=50_000).solve(p, seed=seed)

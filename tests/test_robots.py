@@ -1,4 +1,4 @@
-"""The URDF robots of SPEC §2: up to date with their generator, and the numbers they carry."""
+"""The URDF robots of model §2: up to date with their generator, and the numbers they carry."""
 
 from __future__ import annotations
 

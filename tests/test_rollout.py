@@ -1,4 +1,4 @@
-"""The compiled rollout (SPEC §3, §1) against Pinocchio, finite differences and its own VM."""
+"""The compiled rollout (model §3, §1) against Pinocchio, finite differences and its own VM."""
 
 from __future__ import annotations
 

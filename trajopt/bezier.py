@@ -1,4 +1,4 @@
-"""Bézier joint trajectories (SPEC §3): basis, boundary conditions, decision vector, limits.
+"""Bézier joint trajectories (model §3): basis, boundary conditions, decision vector, limits.
 
 Time is normalised, τ = t / t_f ∈ [0, 1]. Joint j follows θ_j(τ) = Σ_k C(n,k)(1−τ)^{n−k} τ^k P_{j,k}
 with control points P (n_joints × (n+1), rad). The decision vector x holds, joint after joint, the

@@ -2,7 +2,7 @@
 
 Everything here is expressed in the base frame Σ_b (origin at the base's reference point, which
 for the bundled robots is the base CoM) and depends on the joint angles θ (rad) only, not on the
-base pose.  With zero linear and angular momentum (SPEC §1):
+base pose.  With zero linear and angular momentum (model §1):
 
 * system CoM ``c(θ)``; locked inertia ``Ĩ(θ)`` about the system CoM; coupling ``H̃(θ)`` with
   ``L_b = Ĩ ω_b + H̃ θ̇``;

@@ -1,6 +1,6 @@
 """Rollout: Bézier control points → the free-floating motion, as CasADi Functions.
 
-By time scaling (SPEC §3) the base motion depends on the joint path only, so the rollout runs in
+By time scaling (model §3) the base motion depends on the joint path only, so the rollout runs in
 normalised time τ ∈ [0, 1]; t_f only rescales rates. ω_b(θ, dθ/dτ) does not depend on the base
 attitude, so q̇_b = ½ q_b ⊗ (0, ω_b(τ)) is a linear ODE with a known coefficient: each of the N
 equal steps is one 6th-order Magnus step (Blanes, Casas, Oteo, Ros, "The Magnus expansion and

@@ -1,4 +1,4 @@
-"""The sampled motion of one planned trajectory (SPEC §8)."""
+"""The sampled motion of one planned trajectory (model §8)."""
 
 from __future__ import annotations
 

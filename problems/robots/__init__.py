@@ -1,4 +1,4 @@
-"""The robots of SPEC §2 as URDF files, and arms of ``example-robot-data`` on a spacecraft,
+"""The robots of model §2 as URDF files, and arms of ``example-robot-data`` on a spacecraft,
 loaded as :class:`trajopt.robot.Robot`.
 
 Bundled (``load(name)``): ``dasr7``, ``single_arm``, ``planar2``. With the optional

@@ -1,4 +1,4 @@
-"""Write the URDF files of the robots of SPEC §2 from their parameter tables.
+"""Write the URDF files of the robots of model §2 from their parameter tables.
 
 The committed ``*.urdf`` files beside this module are the output of ``python -m
 problems.robots.build``; a test checks that they are up to date.  Units: m, kg, kg·m², rad, rad/s.

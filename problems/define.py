@@ -8,16 +8,23 @@ return a :class:`~problems.scenario.ScenarioProblem` like a bundled scenario's.
 from __future__ import annotations
 
 import hashlib
+import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from problems.analysis import SUCCESS
 from problems.options import make_options
 from problems.scenario import ScenarioProblem
 from problems.statement import CAPSULE_RADIUS, DEFAULT, Scenario, statement
-from problems.tasks import Pose
+from problems.tasks import Pose, PoseTargets
 from trajopt.robot import Robot
+
+
+class UnreachableGoalWarning(UserWarning):
+    """A goal Pose that the fixed-base inverse kinematics does not reach (see :func:`define`)."""
 
 
 def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose],
@@ -50,6 +57,12 @@ def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose
 
     Raises:
         ValueError: naming the field and the value, before anything is built.
+
+    Warns:
+        UnreachableGoalWarning: for Pose goals, when the fixed-base inverse kinematics (the
+            default guess's) misses one by more than the success thresholds; the warning names
+            the arm, the miss in mm and degrees and the joints it left on a limit, before any
+            solve. (The floating base moves the reach a little, so this is a warning.)
     """
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a trajopt.robot.Robot, got {robot!r}")
@@ -57,7 +70,26 @@ def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose
     sc = statement(name, robot, theta0, targets, objective, orientation=orientation,
                    reactionless=reactionless, capsule_radius=capsule_radius,
                    capsule_links=capsule_links, base_box=base_box)
-    return ScenarioProblem(sc, **options)
+    problem = ScenarioProblem(sc, **options)
+    if isinstance(sc.task, PoseTargets):
+        _check_reach(problem)
+    return problem
+
+
+def _check_reach(problem: ScenarioProblem) -> None:
+    """Warn of every goal Pose that the fixed-base IK misses (:class:`UnreachableGoalWarning`)."""
+    misses = []
+    for arm, miss in problem.fixed_base_ik()[1]["arms"].items():
+        if miss["e_p"] > SUCCESS["position"] or miss["e_o"] > SUCCESS["orientation"]:
+            limits = f"; {miss['at_limit']} at a limit" if miss["at_limit"] else ""
+            misses.append(f"arm {arm}: the fixed-base IK misses its goal by "
+                          f"{miss['e_p'] * 1e3:.1f} mm and {math.degrees(miss['e_o']):.2f}°"
+                          f"{limits}")
+    if misses:
+        warnings.warn(f"{problem.name}: goal out of reach? " + "; ".join(misses)
+                      + f" (success needs {SUCCESS['position'] * 1e3:g} mm and "
+                      f"{math.degrees(SUCCESS['orientation']):g}°)", UnreachableGoalWarning,
+                      stacklevel=3)
 
 
 # -- from a config table ---------------------------------------------------------------------

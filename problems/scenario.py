@@ -64,6 +64,7 @@ class ScenarioProblem(Problem):
         self._batched: BatchedFunction | None = None
         self._batched_jacobian: BatchedFunction | None = None
         self._building = threading.Lock()
+        self._iks: dict[float, tuple[np.ndarray, dict]] = {}
 
     # -- evaluation -----------------------------------------------------------------------------
 
@@ -226,9 +227,17 @@ class ScenarioProblem(Problem):
         Bounded least squares (scipy, exact Jacobian from CasADi) from θ₀ on the position error
         and R − R* (whose only zero is R = R*); goals of a moving target are taken at ``tf``
         (default :meth:`guess_time`). Returns θ (rad) and the remaining ``e_p`` (m) and ``e_o``
-        (rad) of the worst arm.
+        (rad) of the worst arm, and under ``"arms"`` per arm name its (e_p, e_o) and the joints
+        that ended on a limit. Computed once per ``tf``.
         """
         tf = self.guess_time() if tf is None else tf
+        with codegen.CASADI_LOCK:  # a CasADi build, and the cache filled once
+            if tf not in self._iks:
+                self._iks[tf] = self._fixed_base_ik(tf)
+            theta, info = self._iks[tf]
+        return theta.copy(), dict(info)
+
+    def _fixed_base_ik(self, tf: float) -> tuple[np.ndarray, dict]:
         theta = ca.SX.sym("theta", self.model.n)
         e = self.model.expressions(theta, ca.SX.sym("rate", self.model.n))
         goals = self.goal_frames(tf)
@@ -244,11 +253,16 @@ class ScenarioProblem(Problem):
                             bounds=(self.robot.lower, self.robot.upper), xtol=1e-15,
                             ftol=1e-15, gtol=1e-15, max_nfev=1000)
         pos, rot = (np.array(a) for a in self.model.ee_poses(sol.x))
-        e_p = max(np.linalg.norm(pos[:, a] - g[0]) for a, g in enumerate(goals))
-        e_o = max(2 * math.asin(min(1.0, np.linalg.norm(rot[:, 3 * a:3 * a + 3] - g[1])
-                                    / math.sqrt(8))) for a, g in enumerate(goals))
-        return sol.x, {"e_p": float(e_p), "e_o": float(e_o) if self.scenario.orientation
-                       else 0.0}
+        arms = {}
+        for a, (arm, goal) in enumerate(zip(self.robot.arms, goals, strict=True)):
+            e_o = 2 * math.asin(min(1.0, np.linalg.norm(rot[:, 3 * a:3 * a + 3] - goal[1])
+                                    / math.sqrt(8))) if self.scenario.orientation else 0.0
+            ends = [self.robot.joint_names[j] for j in arm.joints
+                    if min(sol.x[j] - self.robot.lower[j], self.robot.upper[j] - sol.x[j]) < 1e-9]
+            arms[arm.name] = {"e_p": float(np.linalg.norm(pos[:, a] - goal[0])),
+                              "e_o": float(e_o), "at_limit": ends}
+        return sol.x, {"e_p": max(v["e_p"] for v in arms.values()),
+                       "e_o": max(v["e_o"] for v in arms.values()), "arms": arms}
 
     def straight_guess(self, theta_f: np.ndarray, tf: float | None = None) -> np.ndarray:
         """x of the rest-to-rest straight line to ``theta_f`` (with t_f = ``tf``, default

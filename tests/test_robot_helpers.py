@@ -4,12 +4,18 @@ to a Pose."""
 
 from __future__ import annotations
 
+import re
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
+import problems
 from experiments.cli import main
+from problems.define import UnreachableGoalWarning
 from problems.robots import example_robot_data, load
+from trajopt.pose import Pose
 from trajopt.robot import Robot, UnassignedJointWarning
 from trajopt.survey import survey
 
@@ -88,3 +94,23 @@ def test_ee_poses_are_pinocchios_fixed_base_frames(rng):
             np.testing.assert_allclose(pose.rotation, ref.rotation, atol=1e-12)
     with pytest.raises(ValueError, match="theta must be 14 finite joint angles"):
         robot.ee_poses(np.zeros(7))
+
+
+def test_an_unreachable_pose_is_reported_before_a_solve_naming_the_arm_and_the_miss():
+    robot = load("panda_pair")
+    ready = np.array([0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398] * 2)
+    star = ready + np.radians([10, 5, -5, 10, 5, -5, 10] * 2)
+    goals = robot.ee_poses(star)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # reachable goals: no warning
+        problems.define(robot, ready, goals)
+    far = [goals[0], Pose(goals[1].position + [0.0, -2.0, 0.0], goals[1].rotation)]
+    with pytest.warns(UnreachableGoalWarning) as caught:
+        p = problems.define(robot, ready, far)
+    message = str(caught[0].message)
+    assert "arm a" not in message
+    miss = float(re.search(r"arm b: the fixed-base IK misses its goal by ([\d.]+) mm",
+                           message).group(1))
+    reached = robot.ee_poses(p.fixed_base_ik()[0])[1].position
+    assert miss == pytest.approx(1e3 * np.linalg.norm(reached - far[1].position), abs=0.05)
+    assert miss > 1000  # 2 m beyond a hand that reaches under 1 m

@@ -67,7 +67,7 @@ class Hybrid:
             x=kept.x, f=kept.f, violation=kept.violation, feasible=kept.feasible,
             success=judge(problem, kept.x, kept.feasible, swarm.status not in UNFINISHED),
             status=f"{swarm.status}+{polish.status}",
-            message=f"PSO: {swarm.message}; IPOPT: {polish.message}; kept the {stage} point",
+            message=f"PSO: {swarm.message}; {polish.message}; kept the {stage} point",
             nit=swarm.nit + polish.nit, nfev=swarm.nfev + polish.nfev,
             wall_time=time.perf_counter() - start, seed=seed, solver=self.name,
             history=swarm.history,

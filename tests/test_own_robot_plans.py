@@ -8,6 +8,7 @@ from test_define import READY, STAR, pair, poses
 
 import problems
 from experiments.runs import replay
+from problems.define import UnreachableGoalWarning
 from problems.robots import SPACECRAFT_HALF, load
 from solvers import Hybrid, Ipopt
 
@@ -41,7 +42,8 @@ def test_kinova_with_continuous_joints_plans_a_reach():
 
 def test_unreachable_pose_ends_infeasible_and_claims_no_success():
     far = problems.Pose([3.0, 0.0, 0.0], np.eye(3))  # 3 m out: beyond the 1 m arm
-    p = kinova_reach([far])
+    with pytest.warns(UnreachableGoalWarning, match="arm a: the fixed-base IK misses its goal"):
+        p = kinova_reach([far])
     result = Ipopt(max_iterations=60, compiled=False).solve(p)
     assert not result.success and not result.feasible and result.violation > 1.0
     assert not p.metrics(result.x, torques=False)["success"]

@@ -1,5 +1,5 @@
-"""Planning times, task by task: a new task on a built robot, IPOPT and the Hybrid to SPEC
-success, and the cold first plan of a new robot.
+"""Planning times, task by task: a new task on a built robot, IPOPT and the Hybrid to
+success (model §4), and the cold first plan of a new robot.
 
 Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
 ``experiments/configs/panda-pair.toml``):

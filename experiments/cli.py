@@ -69,6 +69,8 @@ def _parser() -> argparse.ArgumentParser:
                        description="Write RUN_DIR/tables/ (runs.csv, summary.csv/.md/.tex) "
                        "from the run files and print the summary.")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    p.add_argument("--headline", action="store_true", help="print one compact table instead: "
+                   "successes and the objective's median, a row per solver")
     p.set_defaults(handler=_table)
 
     p = sub.add_parser("figures", help="draw the figures of runs (PNG and PDF)",
@@ -187,10 +189,11 @@ def _write_outputs(run_dir: Path, figures: bool) -> None:
 
 
 def _table(args) -> int:
-    from experiments.tables import write_tables
+    from experiments.tables import headline, write_tables
 
     summary = write_tables(args.run_dir)
-    print((args.run_dir / "tables" / "summary.md").read_text())
+    print(headline(summary) if args.headline
+          else (args.run_dir / "tables" / "summary.md").read_text())
     _say_flagged(summary)
     return 0
 

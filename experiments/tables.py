@@ -112,6 +112,25 @@ def shown_summary(summary: pd.DataFrame) -> pd.DataFrame:
     return shown.drop(columns=["objective_q25", "objective_q75"])
 
 
+def headline(summary: pd.DataFrame) -> str:
+    """The summary as one compact Markdown table, a row per solver and a column per scenario:
+    successes of the runs and the objective's median (the README's table)."""
+    scenarios = list(dict.fromkeys(summary["scenario"]))
+    units = {s: summary.loc[summary["scenario"] == s, "objective_unit"].iloc[0]
+             for s in scenarios}
+    lines = ["| solver | " + " | ".join(f"`{s}` ({units[s]})" for s in scenarios) + " |",
+             "|---" * (len(scenarios) + 1) + "|"]
+    for solver in dict.fromkeys(summary["solver"]):
+        cells = []
+        for s in scenarios:
+            row = summary[(summary["scenario"] == s) & (summary["solver"] == solver)]
+            cells.append("" if row.empty else
+                         f"{counts(row['successes'], row['runs'])[0]}, "
+                         f"{row['objective_median'].iloc[0]:.4g}")
+        lines.append(f"| {solver} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _best(done: pd.DataFrame) -> float:
     """Lowest objective among successful runs (NaN when none succeeded)."""
     ok = done.loc[done["success"], "objective"].astype(float)

@@ -238,7 +238,8 @@ def from_functions(objective: Callable[[np.ndarray], np.ndarray],
     Args:
         objective: maps X (m, n) to F (m,).
         constraints: maps X (m, n) to G (m, k), feasible where G ≤ 0; or None.
-        lower, upper: box bounds, shape (n,).
+        lower: the box's lower bounds, shape (n,).
+        upper: its upper bounds, shape (n,).
         name: a label for reports.
         jacobian: optional exact derivatives, X (m, n) → (∂F/∂x (m, n), ∂G/∂x (m, k, n)).
             Without it, solvers that use derivatives take forward differences (and charge their

@@ -132,8 +132,8 @@ class ConstrainedPSO:
     """Constrained PSO: Deb's rules at an ε-level, adaptive inertia, gbest mutation, and
     derivative-based repair and local search.
 
-    ``ConstrainedPSO(**options).solve(problem, seed=...)``; ``ConstrainedPSO.paper()`` for SPEC
-    §5's method alone.
+    ``ConstrainedPSO(**options).solve(problem, x0=None, seed=None)``;
+    ``ConstrainedPSO.paper()`` for model §5's method alone.
 
     Options (defaults in brackets):
         preset [``"default"``; ``"paper"``: see :data:`PRESETS`; the options given override it].

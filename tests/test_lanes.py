@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+import subprocess
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 
 import problems
+from trajopt import lanes
 from trajopt.codegen import compile_function, find_compiler
 from trajopt.lanes import lane_map, lane_map_or_map
 
@@ -88,3 +91,20 @@ def test_every_scenarios_kernels_have_a_lane_form(name):
     p = problems.get(name, compiled=False)
     assert lane_map(p.model.base_omega, 3) is not None
     assert p.clearance is None or lane_map(p.clearance, 3) is not None
+
+
+def test_lanes_header_builds_without_warnings_and_matches_libm(tmp_path):
+    """trajopt/lanes.h with a driver of its own, -Wall -Wextra -Werror: sin and cos within
+    1 ulp of libm, fmin, fmax, fabs and sqrt bit for bit (NaN operands included)."""
+    compiler = find_compiler()
+    if compiler is None:
+        pytest.skip("no C compiler")
+    package = Path(lanes.__file__).parent
+    binary = tmp_path / "lanes_check"
+    build = subprocess.run([compiler, "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
+                            "-Werror", f"-I{package}",
+                            str(Path(__file__).with_name("c") / "lanes_check.c"), "-lm", "-o",
+                            str(binary)], capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run([str(binary)], capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout == "0 lanes differ\n", run.stdout

@@ -34,7 +34,8 @@ def _pool() -> ctypes.CDLL | None:
     """The pool's library (built once into the kernel cache); None when it cannot be built."""
     source = Path(__file__).with_name("pool.c").read_text()
     header = Path(__file__).with_name("pool.h").read_text()
-    flags = ("-O2", "-pthread", "-Wall", "-Wextra", f"-DTP_SPIN_US={float(SPIN_US)!r}")
+    flags = ("-O2", "-pthread", "-Wall", "-Wextra", "-Werror",
+             f"-DTP_SPIN_US={float(SPIN_US)!r}")
     library, _ = build_library("trajopt_pool", source, flags, _open, {"pool.h": header})
     if library is not None:
         p, i32, i64 = ctypes.c_void_p, ctypes.c_int, ctypes.c_longlong

@@ -96,6 +96,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="an end-effector link (repeat for each arm)")
     p.set_defaults(handler=_robot)
 
+    p = sub.add_parser("preview", help="draw each task of a config at θ0 with its goals",
+                       description="Draw the robot of each scenario of an experiment at θ0 "
+                       "(base box, checked capsules) with its goals, before any solve, into "
+                       "OUT/<scenario>.png.")
+    p.add_argument("experiment", help="a bundled experiment or a TOML file")
+    p.add_argument("--scenario", default=None, help="only this scenario of the config")
+    p.add_argument("--out", type=Path, default=Path("preview"),
+                   help="the directory of the pictures (default: preview)")
+    p.set_defaults(handler=_preview)
+
     p = sub.add_parser("animate", help="write the motion of a run as a GIF",
                        description="Animate a run's motion (base box, arm capsules, targets) "
                        "into RUN_DIR/figures/<run>/motion.gif.")
@@ -105,6 +115,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="the GIF's path")
     p.set_defaults(handler=_animate)
     return parser
+
+
+def _preview(args) -> int:
+    from experiments.preview import preview_config
+
+    for path in preview_config(args.experiment, args.out, args.scenario):
+        print(path)
+    return 0
 
 
 def _robot(args) -> int:

@@ -101,12 +101,12 @@ def animate(run_dir: Path, run_id: str, out: Path | None = None, fps: int = 10) 
     out.parent.mkdir(parents=True, exist_ok=True)
     fig = plt.figure(figsize=(5.5, 5))
     ax = fig.add_subplot(projection="3d")
-    limits = _scene_limits(record, data)
+    limits = scene_limits(record, data)
     angle = _trajectory(data).attitude_angle() / DEG
 
     def frame(k: int):
         ax.clear()
-        _draw_robot(ax, record, data, k, limits)
+        draw_robot(ax, record, data, k, limits)
         ax.set_title(f"{record['scenario']} · {record['solver']}\n"
                      f"t = {data['t'][k]:.1f} s, δφ = {angle[k]:.3f}°", fontsize=9)
 
@@ -297,10 +297,10 @@ def _snapshots(record: dict, data: dict):
     K = len(data["t"])
     picks = sorted({round(i * (K - 1) / 3) for i in range(4)})
     fig = plt.figure(figsize=(4 * len(picks), 4.4))
-    limits = _scene_limits(record, data)
+    limits = scene_limits(record, data)
     for i, k in enumerate(picks):
         ax = fig.add_subplot(1, len(picks), i + 1, projection="3d")
-        _draw_robot(ax, record, data, k, limits)
+        draw_robot(ax, record, data, k, limits)
         ax.set_title(f"t = {data['t'][k]:.1f} s", fontsize=9)
     return fig
 
@@ -342,7 +342,9 @@ def _box_faces(center: np.ndarray, quat: np.ndarray, half: np.ndarray) -> list[n
     return [world[list(f)] for f in faces]
 
 
-def _draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> None:
+def draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> None:
+    """The base box, the arms' links (checked capsules thick) and the goals at sample ``k`` of
+    a run's arrays ``data``, with the run record's ``geometry``, on the 3D axes ``ax``."""
     g = record["geometry"]
     if g["base_half"] is not None:
         box = Poly3DCollection(_box_faces(data["base_pos"][k], data["base_quat"][k],
@@ -365,7 +367,8 @@ def _draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> Non
     _label_3d(ax)
 
 
-def _scene_limits(record: dict, data: dict) -> np.ndarray:
+def scene_limits(record: dict, data: dict) -> np.ndarray:
+    """Axis limits (3, 2) that hold the base, the arms and the goals at every sample, m."""
     half = np.array(record["geometry"]["base_half"] or (0.0, 0.0, 0.0))
     points = np.concatenate([data["arm_points"].reshape(-1, 3), data["goal_pos"].reshape(-1, 3),
                              data["base_pos"] + half, data["base_pos"] - half])

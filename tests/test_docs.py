@@ -38,4 +38,5 @@ def test_every_model_section_cited_in_the_code_exists():
                            text=True, check=True).stdout.split()
     cited = {n for f in files for n in re.findall(r"model §(\d+)", (ROOT / f).read_text())}
     assert cited and cited <= sections, cited - sections
-    assert not any("SPEC §" in (ROOT / f).read_text() for f in files)
+    outside = "SPEC" + " §"  # spelled apart so that this file does not cite it
+    assert not [f for f in files if outside in (ROOT / f).read_text()]

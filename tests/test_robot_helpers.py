@@ -1,18 +1,20 @@
 """Helpers for one's own robot, on real URDFs (example-robot-data): listing a URDF's joints with
-a lock list, planning named joints, the warning for a joint of no arm, and forward kinematics
-to a Pose."""
+a lock list, planning named joints, the warning for a joint of no arm, forward kinematics to a
+Pose, the reach check of a Pose goal, and the preview of a task."""
 
 from __future__ import annotations
 
 import re
 import warnings
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import problems
 from experiments.cli import main
+from experiments.preview import preview_config
 from problems.define import UnreachableGoalWarning
 from problems.robots import example_robot_data, load
 from trajopt.pose import Pose
@@ -114,3 +116,11 @@ def test_an_unreachable_pose_is_reported_before_a_solve_naming_the_arm_and_the_m
     reached = robot.ee_poses(p.fixed_base_ik()[0])[1].position
     assert miss == pytest.approx(1e3 * np.linalg.norm(reached - far[1].position), abs=0.05)
     assert miss > 1000  # 2 m beyond a hand that reaches under 1 m
+
+
+def test_preview_draws_each_task_of_a_config_before_any_solve(tmp_path):
+    paths = preview_config("panda-pair", tmp_path)
+    assert [p.name for p in paths] == ["panda_pair_reach.png"]
+    image = plt.imread(paths[0])
+    assert image.shape[0] > 500 and image[..., :3].std() > 0.05  # a drawing, not a blank page
+    assert main(["preview", "panda-pair", "--scenario", "nope", "--out", str(tmp_path)]) == 2

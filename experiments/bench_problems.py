@@ -69,11 +69,11 @@ def accuracy(p: problems.ScenarioProblem, X: np.ndarray) -> dict[str, float]:
         reference = np.array(fine.function(cp)[2][:, -1]).ravel()
         exact = ref.replay_kinematics(p.robot, p.bezier.motion(cp, tf), tf, rtol=1e-12,
                                       atol=1e-14)
-        phi_ref = converged._evaluate_all(x[None])[2][0, phi]
+        phi_ref = converged.evaluate_all(x[None])[2][0, phi]
         out["converged"] = max(out["converged"], rotation_angle(final, reference))
         out["solve_ivp"] = max(out["solve_ivp"], rotation_angle(final, exact))
         out["phi_int"] = max(out["phi_int"],
-                             abs(p._evaluate_all(x[None])[2][0, phi] / phi_ref - 1))
+                             abs(p.evaluate_all(x[None])[2][0, phi] / phi_ref - 1))
     return out
 
 

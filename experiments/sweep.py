@@ -24,6 +24,7 @@ import signal
 import socket
 import sys
 import threading
+import weakref
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -257,7 +258,7 @@ def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
     return outcome
 
 
-def _preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dict], bool],
+def preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dict], bool],
                                                          list[RunSpec]]]:
     """Per scenario (with options) of the pending runs: what to build (the scenario, its options,
     the IPOPT settings that need building, whether a swarm uses the exact Jacobian), and the runs
@@ -291,7 +292,7 @@ def _swarm_uses_jacobian(spec: RunSpec) -> bool:
 
 def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,
                   keep: Callable, progress: bool) -> None:
-    context = multiprocessing.get_context("spawn")
+    context = _Workers()
     todo = {spec.id: spec for spec in pending}
     restarts = 0
     while todo:
@@ -299,7 +300,7 @@ def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,
                                    initializer=_worker_start, initargs=(os.getpid(),))
         try:
             builds = {pool.submit(runs.prepare, *build, threads): specs
-                      for build, specs in _preparations(list(todo.values()))}
+                      for build, specs in preparations(list(todo.values()))}
             futures = {}
             for future in tqdm(as_completed(builds), total=len(builds), desc="building kernels",
                                unit="scenario", disable=not progress, leave=False):
@@ -318,7 +319,7 @@ def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,
             tqdm.write(f"a worker process died; restarting the pool for {len(todo)} "
                        "unfinished runs", file=sys.stderr)
         except BaseException:
-            _terminate(pool)
+            context.terminate()
             raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
@@ -335,10 +336,28 @@ def _worker_start(parent: int) -> None:
         os._exit(1)
 
 
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Stop the workers now (an interrupt should not wait for running solves)."""
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
-        process.terminate()
+_STARTED: weakref.WeakSet = weakref.WeakSet()  # the sweeps' worker processes
+
+
+class _WorkerProcess(multiprocessing.context.SpawnProcess):
+    """A sweep's worker: a spawned process that the sweep can find again to stop it."""
+
+    def start(self) -> None:
+        super().start()
+        _STARTED.add(self)
+
+
+class _Workers(multiprocessing.context.SpawnContext):
+    """The spawn context of a sweep's pool, whose processes the sweep can stop at once (an
+    interrupt should not wait for running solves)."""
+
+    Process = _WorkerProcess
+
+    def terminate(self) -> None:
+        """Stop every sweep worker of this process that still runs."""
+        for process in list(_STARTED):
+            if process.is_alive():
+                process.terminate()
 
 
 def _check_workers_blas(states: dict[str, dict]) -> None:
@@ -361,7 +380,7 @@ def _on_dask(address: str, pending: list[RunSpec], name: str, threads: int, keep
     with Client(address, set_as_default=False) as client:
         _check_workers_blas(client.run(blas.state))
         builds = [client.submit(runs.prepare, *build, threads, pure=False)
-                  for build, _ in _preparations(pending)]
+                  for build, _ in preparations(pending)]
         client.gather(builds)
         futures = {client.submit(runs.execute, spec, name, threads, pure=False): spec
                    for spec in pending}

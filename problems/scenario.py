@@ -111,12 +111,18 @@ class ScenarioProblem(Problem):
         p as one row, which every point shares."""
         return X, self.parameters.values[None, :]
 
-    def _evaluate_all(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate_all(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """F (m,), G (m, n_con) and the terms (m, len(term_names); e_p in m, Φ_int in rad², ...)
+        of X (m, n_var) in one batched call: the numbers of :meth:`evaluate` and
+        :meth:`metrics`."""
+        return self._evaluate_with_terms(self.check_batch(X))
+
+    def _evaluate_with_terms(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         F, G, T = self.batched(*self.batch_inputs(X))
         return F[:, 0], G, T
 
     def _evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        F, G, _ = self._evaluate_all(X)
+        F, G, _ = self._evaluate_with_terms(X)
         return F, G
 
     has_jacobian = True
@@ -186,7 +192,7 @@ class ScenarioProblem(Problem):
         """The metrics of x and, with ``motion``, its trajectory, clearances at every node and
         joint torques (one rollout, one inverse-dynamics pass); x as for :meth:`metrics`."""
         x = self.check_point(x, "x", in_box=True)[None, :]
-        F, G, T = self._evaluate_all(x)
+        F, G, T = self._evaluate_with_terms(x)
         out = task_metrics(self.term_names, [a.name for a in self.robot.arms],
                            self.scenario.objective, F[0], G[0], T[0])
         traj = clear = tau = None

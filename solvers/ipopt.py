@@ -91,10 +91,12 @@ class Ipopt:
         parallel runs do not compile the same code twice. The problem's own compiled code
         (what ``evaluate`` runs, needed at the end of a solve) builds beside it, in the
         background."""
-        self._solver(problem)
+        self.nlpsol(problem)
 
-    def _solver(self, problem: Problem) -> tuple:
-        """The nlpsol of a problem, built once per problem object."""
+    def nlpsol(self, problem: Problem) -> tuple:
+        """(the problem's :class:`~problems.problem.NLP`, IPOPT's ``nlpsol`` Function with this
+        solver's options and compiled derivatives), built once per problem object: for calling
+        IPOPT directly, or its derivative Functions (``get_function``)."""
         key = id(problem)
         with self._lock:
             if key not in self._solvers:
@@ -151,7 +153,7 @@ class Ipopt:
         seed = opt.seed(seed)
         if x0 is not None:
             x0 = problem.check_point(x0, "x0")
-        nlp, solver = self._solver(problem)
+        nlp, solver = self.nlpsol(problem)
         if x0 is None:
             x0 = problem.default_guess()
         if x0 is None:  # a problem without a guess of its own: the centre of the box

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_experiments import ROOT, _wait_for_runs, write
+from test_experiments import ROOT, wait_for_runs, write
 
 from experiments import config, runs, sweep
 from trajopt import cpu
@@ -90,7 +90,7 @@ def test_a_default_threaded_worker_killed_midway_loses_and_repeats_no_run(tmp_pa
                                 "--no-figures", "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
         run_dir = tmp_path / "dask" / "threaded"
-        _wait_for_runs(run_dir, 3, run)
+        wait_for_runs(run_dir, 3, run)
         _stop(workers[0])  # kill -9 mid-sweep
         workers.append(_start(logs[1], "worker", address, "--no-dashboard"))
         out, err = run.communicate(timeout=600)

@@ -144,13 +144,13 @@ def test_build_step_compiles_the_jacobian_only_for_swarms_that_use_it(tmp_path):
     before the runs; the default swarm (differences), the paper's (no derivatives) and IPOPT
     alone need none."""
     tiny = config.load(write(tmp_path, TINY))
-    builds = {build[0]: build for build, _ in sweep._preparations(tiny.runs)}
+    builds = {build[0]: build for build, _ in sweep.preparations(tiny.runs)}
     assert not builds["planar_reach"][3] and not builds["single_arm_reach"][3]
     assert builds["planar_reach"][2] == []  # the tiny config's IPOPT runs on the VM
     exact = config.load(write(tmp_path, TINY.replace("max_iterations = 15\n",
                                                      "max_iterations = 15\nexact_jacobian = true\n",
                                                      1), "exact.toml"))
-    builds = {build[0]: build for build, _ in sweep._preparations(exact.runs)}
+    builds = {build[0]: build for build, _ in sweep.preparations(exact.runs)}
     assert builds["planar_reach"][3] and builds["single_arm_reach"][3]
     paper = config.load(write(tmp_path, """
 name = "p"
@@ -162,7 +162,7 @@ preset = "paper"
 [solvers.IPOPT]
 type = "Ipopt"
 """, "p.toml"))
-    (build, specs), = sweep._preparations(paper.runs)
+    (build, specs), = sweep.preparations(paper.runs)
     assert build[3] is False and len(specs) == 2
 
 
@@ -202,7 +202,7 @@ def _sweep_process(path: Path, out: Path) -> subprocess.Popen:
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
-def _wait_for_runs(run_dir: Path, count: int, process: subprocess.Popen,
+def wait_for_runs(run_dir: Path, count: int, process: subprocess.Popen,
                    timeout: float = 300) -> None:
     end = time.monotonic() + timeout
     while len(list((run_dir / "runs").glob("*.json"))) < count:
@@ -229,7 +229,7 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path):
     path, out = write(tmp_path, SLOW), tmp_path / "out"
     run_dir = out / "slow"
     process = _sweep_process(path, out)
-    _wait_for_runs(run_dir, 3, process)
+    wait_for_runs(run_dir, 3, process)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
     assert process.returncode == cli.EXIT_INTERRUPTED, err
@@ -263,7 +263,7 @@ def test_killed_worker_loses_no_run_and_rerun_completes(tmp_path):
     path, out = write(tmp_path, SLOW), tmp_path / "out"
     run_dir = out / "slow"
     process = _sweep_process(path, out)
-    _wait_for_runs(run_dir, 2, process)
+    wait_for_runs(run_dir, 2, process)
     before = _snapshot(run_dir)
     workers = _workers(process.pid)
     assert workers

@@ -41,7 +41,7 @@ def test_compiled_derivatives_match_the_virtual_machine():
     """The gradient, constraint Jacobian and Lagrangian Hessian that IPOPT calls, compiled into
     one library, against the same Functions on CasADi's VM."""
     p = problems.get("single_arm_reach")
-    compiled, vm = Ipopt()._solver(p)[1], Ipopt(compiled=False)._solver(p)[1]
+    compiled, vm = Ipopt().nlpsol(p)[1], Ipopt(compiled=False).nlpsol(p)[1]
     nlp, rng = p.nlp(), np.random.default_rng(3)
     x = rng.uniform(p.lower, p.upper)
     z = np.clip(nlp.to_z(x, p.execution_time(x)), nlp.lbz, nlp.ubz)

@@ -18,15 +18,10 @@ from trajopt import codegen
 
 
 def no_builds(monkeypatch) -> list:
-    """Make every library build fail the test: the list of what would have been built."""
-    built: list = []
-
-    def refuse(compiler, flags, source, lib):
-        built.append(lib.name)
-        return "a build where none should happen"
-
-    monkeypatch.setattr(codegen, "_build", refuse)
-    return built
+    """The libraries built from now on (:data:`trajopt.codegen.BUILT`, emptied): a test that
+    expects none asserts it stays empty."""
+    monkeypatch.setattr(codegen, "BUILT", [])
+    return codegen.BUILT
 
 
 def assert_same_code_new_numbers(first: problems.ScenarioProblem,

@@ -35,7 +35,7 @@ def test_pooled_batches_equal_one_thread(threads, m, rng):
     assert library_of(fn) is not None
     X = rng.normal(size=(m, 3))
     pooled = BatchedFunction(fn, threads)
-    assert pooled._pooled is not None
+    assert pooled.pooled
     for got, want in zip(pooled(X), BatchedFunction(fn, 1)(X), strict=True):
         np.testing.assert_array_equal(got, want)
 

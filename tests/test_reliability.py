@@ -38,14 +38,14 @@ KERNEL = textwrap.dedent("""
 EXPECTED = 0.479425538604203 * 2.0 + 0.25
 
 
-def _probe(cache: Path) -> subprocess.CompletedProcess:
+def probe(cache: Path) -> subprocess.CompletedProcess:
     """Compile and call the tiny kernel in a fresh interpreter with its own cache."""
     env = {**os.environ, "TRAJOPT_CACHE": str(cache), "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, "-c", KERNEL], capture_output=True, text=True,
                           env=env, timeout=120)
 
 
-def _check(done: subprocess.CompletedProcess, external: bool) -> str:
+def check(done: subprocess.CompletedProcess, external: bool) -> str:
     assert done.returncode == 0, done.stderr
     value, is_external, warned = (done.stdout.strip().split(" ", 2) + [""])[:3]
     assert float(value) == pytest.approx(EXPECTED, rel=1e-12)
@@ -63,7 +63,7 @@ def _library(cache: Path) -> Path:
 
 @pytest.mark.parametrize("damage", ["truncate", "empty", "foreign"])
 def test_damaged_cached_library_is_rebuilt(tmp_path, damage):
-    _check(_probe(tmp_path), external=True)
+    check(probe(tmp_path), external=True)
     lib = _library(tmp_path)
     good = lib.read_bytes()
     if damage == "truncate":
@@ -72,7 +72,7 @@ def test_damaged_cached_library_is_rebuilt(tmp_path, damage):
         lib.write_bytes(b"")
     else:  # another library under this kernel's name
         lib.write_bytes(_libm())
-    _check(_probe(tmp_path), external=True)
+    check(probe(tmp_path), external=True)
     assert _library(tmp_path).stat().st_size == len(good)
     assert not list((tmp_path / "codegen").glob("*.tmp"))
 
@@ -87,15 +87,15 @@ def _libm() -> bytes:
 
 
 def test_library_without_record_is_checked_and_adopted(tmp_path):
-    _check(_probe(tmp_path), external=True)
+    check(probe(tmp_path), external=True)
     lib = _library(tmp_path)
     record = lib.with_suffix(".sha256")
     record.unlink()  # as built before records were kept
-    _check(_probe(tmp_path), external=True)
+    check(probe(tmp_path), external=True)
     assert record.read_text().split()[0] == str(lib.stat().st_size)
     record.unlink()
     lib.write_bytes(lib.read_bytes()[:-100])  # cut short and no record
-    _check(_probe(tmp_path), external=True)
+    check(probe(tmp_path), external=True)
     assert record.is_file()
 
 
@@ -111,7 +111,7 @@ def test_unwritable_cache_falls_back_to_the_virtual_machine(tmp_path, kind):
         cache = tmp_path / "file"
         cache.write_text("")
     try:
-        warned = _check(_probe(cache), external=False)
+        warned = check(probe(cache), external=False)
     finally:
         if kind == "read-only":
             (tmp_path / "codegen").chmod(0o755)
@@ -122,7 +122,7 @@ def test_interrupted_build_leaves_no_temporary_file(tmp_path):
     (tmp_path / "codegen").mkdir()
     stale = tmp_path / "codegen" / "reliability_probe_0123.999999999.tmp"  # no such process
     stale.write_bytes(b"partial")
-    _check(_probe(tmp_path), external=True)
+    check(probe(tmp_path), external=True)
     assert not stale.exists()
 
 

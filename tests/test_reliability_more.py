@@ -11,9 +11,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from test_reliability import _check, _probe
+from test_reliability import check, probe
 
 import problems
+from problems import scenario
 from problems.catalog import SCENARIOS
 from problems.scenario import ScenarioProblem
 from trajopt import codegen
@@ -33,7 +34,7 @@ def test_a_read_only_file_system_as_cache_falls_back_to_the_virtual_machine(tmp_
     if mount.returncode != 0:
         pytest.skip(f"cannot mount a read-only file system here: {mount.stderr.strip()}")
     try:
-        warned = _check(_probe(tmp_path), external=False)
+        warned = check(probe(tmp_path), external=False)
     finally:
         subprocess.run(["umount", str(codegen_dir)], check=True)
     assert "virtual machine" in warned
@@ -158,7 +159,7 @@ def test_a_long_build_says_what_it_builds_and_about_how_long(tmp_path, monkeypat
 
 
 def test_a_build_of_minutes_is_announced_in_minutes(tmp_path, capsys):
-    codegen._announce("big_kernel", 10_000_000, codegen.FAST_FLAGS, tmp_path)
+    codegen.announce("big_kernel", 10_000_000, codegen.FAST_FLAGS, tmp_path)
     minutes = 10 * codegen.SECONDS_PER_MB["-O3"] / 60
     assert minutes > 2  # a size whose estimate is minutes
     assert f"big_kernel (10.0 MB of C at -O3), about {minutes:.0f} min" in capsys.readouterr().err
@@ -188,8 +189,8 @@ def test_a_large_batch_is_evaluated_in_pieces_with_the_same_bits(monkeypatch):
     p = problems.get("planar_reach", threads=1)
     X = np.random.default_rng(3).uniform(p.lower, p.upper, size=(50, p.n_var))
     calls = []
-    bind = batch.BatchedFunction._bind
-    monkeypatch.setattr(batch.BatchedFunction, "_bind",
+    bind = batch.BatchedFunction.bind
+    monkeypatch.setattr(batch.BatchedFunction, "bind",
                         lambda self, m: calls.append(m) or bind(self, m))
     F, G = p.evaluate(X)
     assert calls == [16, 16, 16, 2]
@@ -237,10 +238,10 @@ def test_a_background_build_gives_the_numbers_of_a_foreground_one():
 def test_a_background_build_that_fails_raises_in_evaluate(monkeypatch):
     p = problems.get("planar_reach")
 
-    def broken(self):
+    def broken(*args, **kwargs):
         raise RuntimeError("no evaluator today")
 
-    monkeypatch.setattr(ScenarioProblem, "_build_batched", broken)
+    monkeypatch.setattr(scenario, "compile_function", broken)
     p.compile(wait=False)
     for thread in threading.enumerate():
         if thread.name == f"compile {p.name}":

@@ -44,7 +44,13 @@ class BatchedFunction:
         self._pooled = ThreadedBatch(fn, library, self.threads) \
             if library is not None and pool.available() else None
 
-    def _bind(self, m: int) -> tuple:
+    @property
+    def pooled(self) -> bool:
+        """Whether batches of more than one point run on the thread pool (else on CasADi's
+        threaded map, or in the caller's thread)."""
+        return self._pooled is not None
+
+    def bind(self, m: int) -> tuple:
         """This thread's buffer for batches of m points, bound to arrays of its own."""
         bound = self._local.__dict__.setdefault("bound", {})
         if m not in bound:
@@ -67,7 +73,7 @@ class BatchedFunction:
             return [np.concatenate(parts) for parts in zip(*pieces, strict=True)]
         if m > 1 and self._pooled is not None:
             return self._pooled(*inputs)
-        _, run, args, res = self._bind(m)
+        _, run, args, res = self.bind(m)
         for a, x in zip(args, inputs, strict=True):
             x = np.asarray(x, dtype=float)
             a[:] = np.broadcast_to(x.reshape(len(x), -1), (m, a.size // m)).reshape(-1)

@@ -16,8 +16,8 @@ of gcc's time on the long straight-line kernels and gave no faster code; the sam
 ``-ffinite-math-only``, which lets gcc inline ``fmin``/``fmax``; ``-fno-math-errno``, which lets
 it inline ``sqrt`` in vector code; ``-fno-semantic-interposition -fno-plt``: CasADi's helpers
 (``casadi_sq``, ``casadi_fmax``, ...) are global functions of the library, which ``-fPIC`` code
-otherwise calls through the PLT and never inlines (56 → 41 µs per point of
-``dual_arm_reach.evaluate`` on one thread, the same bits); ``-ffp-contract=off`` with the widest
+otherwise calls through the PLT and never inlines (the same bits, and a quarter faster on
+``dual_arm_reach.evaluate``); ``-ffp-contract=off`` with the widest
 vector registers the processor has (``-mavx512f`` or ``-mavx2``, for :mod:`trajopt.lanes`): no
 fused multiply-adds, so the results are bit for bit those of plain SSE2 code on any x86-64
 processor (``-march=native`` would fuse them, and they round differently). The kernels never form
@@ -150,6 +150,11 @@ def _remove_stale(directory: Path) -> None:
             continue
 
 
+BUILT: list[str] = []
+"""File names of the libraries this process has compiled (not loaded from the cache), in order:
+what a task cost in builds."""
+
+
 def _discard(lib: Path) -> None:
     for path in (lib, _record(lib)):
         files.unlink(path)
@@ -269,7 +274,8 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
                 for _ in range(2):  # a library that is intact but does not load is rebuilt once
                     if not _intact(lib):
                         _discard(lib)
-                        _announce(name, len(code), attempt, directory)
+                        announce(name, len(code), attempt, directory)
+                        BUILT.append(lib.name)
                         error = _build(compiler, attempt, source, lib)
                         if error is not None:
                             failed = failed or error
@@ -292,7 +298,7 @@ SECONDS_PER_MB = {"-O3": 40.0, "-O2": 30.0, "-O1": 15.0, "-Og": 7.0}
 ANNOUNCE_SECONDS = 5.0  # builds expected to take longer are announced on stderr
 
 
-def _announce(name: str, size: int, flags: tuple[str, ...], directory: Path) -> None:
+def announce(name: str, size: int, flags: tuple[str, ...], directory: Path) -> None:
     """Say on stderr what is being compiled and about how long it takes, when that is long
     (a robot of many joints or a fine rollout can take minutes and gigabytes of gcc)."""
     level = next((f for f in reversed(flags) if f in SECONDS_PER_MB), "-O2")

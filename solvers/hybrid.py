@@ -15,11 +15,8 @@ from solvers.result import UNFINISHED, Result, judge
 
 SWARM_BUDGET = {"max_evaluations": 12_000}
 """The swarm stage's budget when ``pso`` gives none: the paper's 12,000 evaluations (its 40
-particles × 300 iterations; the default swarm spends most of them on its local searches'
-differences). IPOPT then costs about as much as after a longer search: in ``results/paper`` (10
-seeds × 4 scenarios) the hybrid's median wall time is 0.26–0.60 of multistart IPOPT's, against
-0.67–1.6 after the default swarm's 300 iterations (56,000–207,000 evaluations), with 40 of 40
-model §4 successes either way."""
+particles × 300 iterations). A longer search leaves IPOPT about as much to do and costs more in
+all (the comparison is in docs/results.md)."""
 
 
 class Hybrid:

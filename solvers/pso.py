@@ -169,9 +169,9 @@ class ConstrainedPSO:
         every local_period [0.2] share of the budget, from gbest if gbest was not its start
         already (0: on stagnation only; a slowly improving swarm may never stagnate).
         Both use forward differences, or the problem's exact Jacobian if it has one and
-        exact_jacobian [False]; every evaluation is charged. (On the scenarios differences
-        are as good at the same charge, take half the wall time and need no Jacobian kernel
-        compiled: ``results/scenario_swarm_summary.md``.)
+        exact_jacobian [False]; every evaluation is charged. (Differences are the default:
+        on the scenarios they do as well at the same charge and need no Jacobian kernel
+        compiled; ``results/scenario_swarm_summary.md``.)
         initial_guess [True]: a problem's ``default_guess()``, if it has one, joins the initial
         swarm. initial_swarm [None] (rows of starting points; after ``solve``'s x0, before the
         guess, the rest drawn uniformly).

@@ -39,7 +39,7 @@ import numpy as np
 
 import problems
 from experiments.bench_rollout import cpu_name
-from problems.define import from_table
+from experiments.scenario_tables import from_table
 from problems.scenario import ScenarioProblem
 from problems.statement import Scenario
 from problems.tasks import StaticTargets, TumblingTarget

@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import solvers
+from experiments.scenario_tables import is_definition, resolve_paths, table_statement
 from problems.catalog import SCENARIOS
-from problems.define import is_definition, resolve_paths, table_statement
 from problems.options import make_options
 
 CONFIG_DIR = Path(__file__).parent / "configs"

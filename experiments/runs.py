@@ -31,8 +31,8 @@ from scipy.spatial.transform import Rotation
 
 import solvers
 from experiments.config import RunSpec, run_id
+from experiments.scenario_tables import from_table
 from problems.analysis import Analysis
-from problems.define import from_table
 from trajopt import blas, cpu
 from trajopt import pinocchio_reference as ref
 from trajopt.codegen import CASADI_LOCK

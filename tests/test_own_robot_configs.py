@@ -132,3 +132,10 @@ type = "ConstrainedPSO"
     path.write_text(text.replace('prefix = "a_"\n', ''))
     with pytest.raises(ConfigError, match=r"mounted.toml: scenarios.one_panda: robot.mounts"):
         config.load(path)
+    joints = 'joints = [' + ", ".join(f'"a_panda_joint{i}"' for i in range(1, 8)) + "]\n"
+    named = text.replace('locked_joints = ["a_panda_finger_joint1", "a_panda_finger_joint2"]\n',
+                         joints)
+    path.write_text(named)
+    same = problem_of("one_panda", {**config.load(path).runs[0].scenario_options,
+                                    "compiled": False})
+    assert same.robot.joint_names == p.robot.joint_names  # the fingers locked by joints=

@@ -287,7 +287,7 @@ def _swarm_uses_jacobian(spec: RunSpec) -> bool:
     options = spec.solver_options if spec.solver_type == "ConstrainedPSO" else \
         spec.solver_options.get("pso", {})
     o = solvers.ConstrainedPSO(**options).options
-    return bool(o["exact_jacobian"] and (o["repair"] or o["local_search"]))
+    return bool(o.exact_jacobian and (o.repair or o.local_search))
 
 
 def _on_processes(jobs: int, pending: list[RunSpec], name: str, threads: int,

@@ -15,36 +15,9 @@ import math
 import numbers
 from dataclasses import dataclass, field, fields
 
+from trajopt import checks
+
 DEG = math.pi / 180.0
-
-
-def _choice(name: str, value, valid: tuple[str, ...]) -> None:
-    if value not in valid:
-        raise ValueError(f"option {name} must be one of {list(valid)}, got {value!r}")
-
-
-def _integer(name: str, value, minimum: int, maximum: int | None = None) -> None:
-    ok = isinstance(value, int) and not isinstance(value, bool) and minimum <= value
-    if not ok or (maximum is not None and value > maximum):
-        span = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
-        raise ValueError(f"option {name} must be an integer {span}, got {value!r}")
-
-
-def _positive(name: str, value, allow_zero: bool = False) -> None:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value < 0 or (value == 0 and not allow_zero):
-        kind = "non-negative" if allow_zero else "positive"
-        raise ValueError(f"option {name} must be a {kind} finite number, got {value!r}")
-
-
-def _pair(name: str, value) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"option {name} must be a (lower, upper) pair, got {value!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise ValueError(f"option {name} must be finite, got {value!r}")
-    return lo, hi
 
 
 @dataclass(frozen=True)
@@ -77,14 +50,14 @@ class TaskOptions:
     objective_scale: float | None = None
 
     def __post_init__(self) -> None:
-        _choice("base", self.base, ("floating", "fixed"))
-        _choice("formulation", self.formulation, ("constrained", "penalty"))
+        checks.choice("base", self.base, ("floating", "fixed"))
+        checks.choice("formulation", self.formulation, ("constrained", "penalty"))
         for name in ("position_tol", "orientation_tol", "velocity_tol", "phi_f_max",
                      "penalty_weight"):
-            _positive(name, getattr(self, name))
-        _positive("d_safe", self.d_safe, allow_zero=True)
+            checks.number(name, getattr(self, name))
+        checks.number("d_safe", self.d_safe, strict=False)
         if self.objective_scale is not None:
-            _positive("objective_scale", self.objective_scale)
+            checks.number("objective_scale", self.objective_scale)
 
 
 @dataclass(frozen=True)
@@ -112,19 +85,19 @@ class TranscriptionOptions:
     check_times: int = 21
 
     def __post_init__(self) -> None:
-        _integer("degree", self.degree, 5, 30)
-        _integer("steps", self.steps, 1, 2000)
-        _integer("check_times", self.check_times, 2, 1000)
-        _choice("tf_mode", self.tf_mode, ("rule", "fixed", "variable"))
-        _positive("t_min", self.t_min)
+        checks.integer("degree", self.degree, 5, maximum=30)
+        checks.integer("steps", self.steps, 1, maximum=2000)
+        checks.integer("check_times", self.check_times, 2, maximum=1000)
+        checks.choice("tf_mode", self.tf_mode, ("rule", "fixed", "variable"))
+        checks.number("t_min", self.t_min)
         if self.tf is not None:
-            _positive("tf", self.tf)
+            checks.number("tf", self.tf)
         if self.tf_mode == "fixed" and self.tf is None:
             raise ValueError("option tf is required when tf_mode is 'fixed'")
         if self.tf_mode != "fixed" and self.tf is not None:
             raise ValueError(f"option tf is used only when tf_mode is 'fixed', got "
                              f"tf={self.tf!r} with tf_mode={self.tf_mode!r}")
-        lo, hi = _pair("tf_bounds", self.tf_bounds)
+        lo, hi = checks.pair("tf_bounds", self.tf_bounds)
         if not 0 < lo < hi:
             raise ValueError(f"option tf_bounds must satisfy 0 < lower < upper, got "
                              f"{self.tf_bounds!r}")
@@ -145,7 +118,7 @@ class ExecutionOptions:
 
     def __post_init__(self) -> None:
         if self.threads is not None:
-            _integer("threads", self.threads, 1)
+            checks.integer("threads", self.threads, 1)
         if not isinstance(self.compiled, bool):
             raise ValueError(f"option compiled must be True or False, got {self.compiled!r}")
 

@@ -7,11 +7,11 @@ import time
 import numpy as np
 
 from problems.problem import Problem
-from solvers import options as opt
 from solvers.feasibility import better
 from solvers.ipopt import Ipopt
 from solvers.pso import BUDGETS, ConstrainedPSO
 from solvers.result import UNFINISHED, Result, judge
+from trajopt import checks as opt
 
 SWARM_BUDGET = {"max_evaluations": 12_000}
 """The swarm stage's budget when ``pso`` gives none: the paper's 12,000 evaluations (its 40

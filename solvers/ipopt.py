@@ -13,29 +13,60 @@ import contextlib
 import io
 import threading
 import time
+from dataclasses import dataclass, fields
 
 import casadi as ca
 import numpy as np
 
 from problems.problem import Problem
-from solvers import options as opt
 from solvers.feasibility import best_index, violation
 from solvers.result import Result, judge
+from trajopt import checks as opt
 from trajopt.codegen import CASADI_LOCK, DERIVATIVE_FLAGS, compile_functions
 
-DEFAULTS = {
-    "hessian": "exact",
-    "max_iterations": 500,
-    "tol": 1e-4,
-    "constr_viol_tol": 1e-8,
-    "max_time": None,
-    "multistart": 1,
-    "spread": 0.1,
-    "feasibility_tol": 1e-6,
-    "print_level": 0,
-    "compiled": True,
-    "ipopt_options": None,
-}
+
+@dataclass(frozen=True)
+class IpoptOptions:
+    """The options of :class:`Ipopt`, checked when made (errors name the option and the value);
+    docs/solvers.md has their reference, :class:`Ipopt` their meaning."""
+
+    hessian: str = "exact"
+    max_iterations: int = 500
+    tol: float = 1e-4
+    constr_viol_tol: float = 1e-8
+    max_time: float | None = None
+    multistart: int = 1
+    spread: float = 0.1
+    feasibility_tol: float = 1e-6
+    print_level: int = 0
+    compiled: bool = True
+    ipopt_options: dict | None = None
+
+    @classmethod
+    def of(cls, **given) -> IpoptOptions:
+        """The defaults updated by ``given``; an unknown name is a ValueError that lists the
+        valid ones."""
+        return cls(**opt.merge("Ipopt", DEFAULTS, given))
+
+    def __post_init__(self) -> None:
+        opt.choice("hessian", self.hessian, ("limited-memory", "exact"))
+        opt.integer("max_iterations", self.max_iterations, 1)
+        opt.number("tol", self.tol)
+        opt.number("constr_viol_tol", self.constr_viol_tol)
+        opt.number("max_time", self.max_time, optional=True)
+        opt.integer("multistart", self.multistart, 1)
+        opt.number("spread", self.spread)
+        opt.number("feasibility_tol", self.feasibility_tol, strict=False)
+        opt.integer("print_level", self.print_level, 0)
+        opt.boolean("compiled", self.compiled)
+        if self.ipopt_options is not None and not isinstance(self.ipopt_options, dict):
+            raise ValueError(f"option ipopt_options must be a dict, got {self.ipopt_options!r}")
+        if self.ipopt_options:
+            check_ipopt_options(self.ipopt_options)
+
+
+DEFAULTS = {f.name: f.default for f in fields(IpoptOptions)}
+"""Every option's default, by name."""
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
 DERIVATIVE_NAMES = tuple(name for _, name in DERIVATIVES)
 FUNCTIONS = ("nlp_f", "nlp_g")
@@ -65,23 +96,7 @@ class Ipopt:
     name = "ipopt"
 
     def __init__(self, **options) -> None:
-        o = opt.merge("Ipopt", DEFAULTS, options)
-        opt.choice("hessian", o["hessian"], ("limited-memory", "exact"))
-        opt.integer("max_iterations", o["max_iterations"], 1)
-        opt.number("tol", o["tol"])
-        opt.number("constr_viol_tol", o["constr_viol_tol"])
-        opt.number("max_time", o["max_time"], optional=True)
-        opt.integer("multistart", o["multistart"], 1)
-        opt.number("spread", o["spread"])
-        opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
-        opt.integer("print_level", o["print_level"], 0)
-        if not isinstance(o["compiled"], bool):
-            raise ValueError(f"option compiled must be True or False, got {o['compiled']!r}")
-        if o["ipopt_options"] is not None and not isinstance(o["ipopt_options"], dict):
-            raise ValueError(f"option ipopt_options must be a dict, got {o['ipopt_options']!r}")
-        if o["ipopt_options"]:
-            check_ipopt_options(o["ipopt_options"])
-        self.options = o
+        self.options = IpoptOptions.of(**options)
         self._solvers: dict[int, tuple] = {}
         self._lock = threading.Lock()
 
@@ -117,27 +132,27 @@ class Ipopt:
         # iteration count at a tighter tol follows round-off (at 1e-5: 71 iterations, and 103
         # after a rewrite of the kernels that changed only rounding; at 1e-4: 71, Φ_int
         # 3.4e-6 (1°)² against 1.7e-6)
-        ipopt = {"max_iter": o["max_iterations"], "tol": o["tol"],
-                 "constr_viol_tol": o["constr_viol_tol"], "print_level": o["print_level"],
-                 "hessian_approximation": o["hessian"], "bound_relax_factor": 0.0,
+        ipopt = {"max_iter": o.max_iterations, "tol": o.tol,
+                 "constr_viol_tol": o.constr_viol_tol, "print_level": o.print_level,
+                 "hessian_approximation": o.hessian, "bound_relax_factor": 0.0,
                  "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes"}
-        if o["max_time"] is not None:
-            ipopt["max_wall_time"] = float(o["max_time"])
-        ipopt.update(o["ipopt_options"] or {})
+        if o.max_time is not None:
+            ipopt["max_wall_time"] = float(o.max_time)
+        ipopt.update(o.ipopt_options or {})
         # one direction per derivative sweep: each map'd SX kernel then has one forward and
         # one forward-over-adjoint derivative, where four directions (CasADi's default 64
         # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
         # the task's numbers are the parameters p: NLPs of one structure share their code
         settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
         needed = [(option, name) for option, name in DERIVATIVES
-                  if option != "hess_lag" or o["hessian"] == "exact"]
+                  if option != "hess_lag" or o.hessian == "exact"]
         with CASADI_LOCK:
             nlp = problem.nlp()
             oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],
                                  ["f", "g"], {"max_num_dir": 1})
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
             derivatives = [solver.get_function(name) for _, name in needed]
-        if not o["compiled"]:
+        if not o.compiled:
             return problem, nlp, solver
         built = compile_functions(derivatives, DERIVATIVE_FLAGS)
         compiled = dict(zip([option for option, _ in needed], built, strict=True))
@@ -162,8 +177,8 @@ class Ipopt:
         rng = np.random.default_rng(seed)
         # near the first start: from uniform points over the box, IPOPT was still far from
         # feasible after 80 iterations of dual_arm_reach, and had run into its 1000-iteration cap
-        offsets = rng.uniform(-1.0, 1.0, size=(self.options["multistart"] - 1, problem.n_var))
-        half = self.options["spread"] * (problem.upper - problem.lower) / 2
+        offsets = rng.uniform(-1.0, 1.0, size=(self.options.multistart - 1, problem.n_var))
+        half = self.options.spread * (problem.upper - problem.lower) / 2
         starts += list(np.clip(starts[0] + offsets * half, problem.lower, problem.upper))
         runs = [self._run(problem, nlp, solver, x) for x in starts]
         i = best_index([r["f"] for r in runs], [r["violation"] for r in runs])
@@ -196,7 +211,7 @@ class Ipopt:
         trace = stats.get("iterations", {})
         x = np.clip(nlp.from_z(np.array(sol["x"]).ravel()), problem.lower, problem.upper)
         F, G = problem.evaluate(x)
-        v = float(violation(G, tol=self.options["feasibility_tol"])[0])
+        v = float(violation(G, tol=self.options.feasibility_tol)[0])
         calls = sum(int(stats.get(f"n_call_{k}", 0)) for k in (*FUNCTIONS, *DERIVATIVE_NAMES))
         return {"x": x, "f": float(F[0]), "violation": v, "status": stats["return_status"],
                 "iterations": int(stats.get("iter_count", 0)), "nfev": calls,

@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import importlib.util
 import time
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from problems.problem import Problem
-from solvers import options as opt
 from solvers.feasibility import violation
 from solvers.result import Result, judge
+from trajopt import checks as opt
 
 
 def _require(module: str, solver: str) -> None:
@@ -34,17 +35,38 @@ def _require(module: str, solver: str) -> None:
                           f"pip install -e \".[peers]\"")
 
 
+@dataclass(frozen=True)
+class PeerOptions:
+    """The options of every peer: an evaluation budget, and what is reported feasible."""
+
+    max_evaluations: int = 12_000
+    feasibility_tol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        opt.integer("max_evaluations", self.max_evaluations, 100)
+        opt.number("feasibility_tol", self.feasibility_tol, strict=False)
+
+
+@dataclass(frozen=True)
+class PyswarmsOptions(PeerOptions):
+    """pyswarms' options: a peer's, and the weight of its static penalty on V."""
+
+    penalty: float = 1e6
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        opt.number("penalty", self.penalty)
+
+
 class _Peer:
     """Common part: options, evaluation counting and the result."""
 
     name = "peer"
-    DEFAULTS: dict = {"max_evaluations": 12_000, "feasibility_tol": 1e-6}
+    OPTIONS: type[PeerOptions] = PeerOptions
 
     def __init__(self, **options) -> None:
-        o = opt.merge(type(self).__name__, self.DEFAULTS, options)
-        opt.integer("max_evaluations", o["max_evaluations"], 100)
-        opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
-        self.options = o
+        defaults = {f.name: f.default for f in fields(self.OPTIONS)}
+        self.options = self.OPTIONS(**opt.merge(type(self).__name__, defaults, options))
 
     def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:
@@ -64,7 +86,7 @@ class _Peer:
         x = np.clip(self._minimise(problem, evaluate, x0, seed), problem.lower, problem.upper)
         F, G = problem.evaluate(x[None, :])
         v = float(violation(G)[0])
-        feasible = v <= self.options["feasibility_tol"]
+        feasible = v <= self.options.feasibility_tol
         return Result(x=x, f=float(F[0]), violation=v, feasible=feasible,
                       success=judge(problem, x, feasible, True),
                       maxcv=float(max(0.0, G.max())) if G.size else 0.0,
@@ -91,11 +113,10 @@ class PyswarmsPSO(_Peer):
     """pyswarms' GlobalBestPSO (40 particles, c1 = c2 = 1.49445, w = 0.7) on F + penalty·V."""
 
     name = "pyswarms"
-    DEFAULTS = {**_Peer.DEFAULTS, "penalty": 1e6}
+    OPTIONS = PyswarmsOptions
 
     def __init__(self, **options) -> None:
         super().__init__(**options)
-        opt.number("penalty", self.options["penalty"])
         _require("pyswarms", "pyswarms")
 
     def _minimise(self, problem, evaluate, x0, seed):
@@ -105,13 +126,13 @@ class PyswarmsPSO(_Peer):
 
         def cost(X):
             F, G = evaluate(X)
-            return F + self.options["penalty"] * violation(G)
+            return F + self.options.penalty * violation(G)
 
         swarm = pyswarms.single.GlobalBestPSO(
             n_particles=40, dimensions=problem.n_var, bounds=(problem.lower, problem.upper),
             options={"c1": 1.49445, "c2": 1.49445, "w": 0.7},
             init_pos=None if x0 is None else _population(problem, x0, 40, seed))
-        _, x = swarm.optimize(cost, iters=self.options["max_evaluations"] // 40 - 1,
+        _, x = swarm.optimize(cost, iters=self.options.max_evaluations // 40 - 1,
                               verbose=False)
         return np.asarray(x, dtype=float)
 
@@ -140,7 +161,7 @@ class PymooPSO(_Peer):
 
         pso = PSO(pop_size=40) if x0 is None else \
             PSO(pop_size=40, sampling=_population(problem, x0, 40, seed))
-        res = minimize(Wrapped(), pso, ("n_evals", self.options["max_evaluations"]),
+        res = minimize(Wrapped(), pso, ("n_evals", self.options.max_evaluations),
                        seed=seed, verbose=False)
         x = res.X if res.X is not None else res.pop.get("X")[0]
         return np.atleast_2d(x)[0]
@@ -169,7 +190,7 @@ class DifferentialEvolution(_Peer):
                     np.array([memo[x.tobytes()][1] for x in X]))
 
         popsize = 15
-        generations = max(self.options["max_evaluations"] // (popsize * problem.n_var) - 1, 1)
+        generations = max(self.options.max_evaluations // (popsize * problem.n_var) - 1, 1)
         res = differential_evolution(
             lambda X: both(X)[0], list(zip(problem.lower, problem.upper, strict=True)),
             seed=seed, constraints=NonlinearConstraint(lambda X: both(X)[1].T, -np.inf, 0.0),
@@ -206,7 +227,7 @@ class CMAES(_Peer):
         def values(u):
             return memo[np.asarray(u).tobytes()]
 
-        budget, used, popsize = self.options["max_evaluations"], 0, None
+        budget, used, popsize = self.options.max_evaluations, 0, None
         best, best_f = None, np.inf
         fallback = np.full(problem.n_var, 0.5) if x0 is None else (x0[0] - lower) / width
         rng = np.random.default_rng(seed)
@@ -266,7 +287,7 @@ class PygmoGACO(_Peer):
                 return problem.n_con
 
         size = 40
-        generations = max((self.options["max_evaluations"] - size) // size, 1)
+        generations = max((self.options.max_evaluations - size) // size, 1)
         seed = 0 if seed is None else int(seed)
         wrapped = pygmo.problem(Wrapped())
         population = pygmo.population(wrapped, 0 if x0 is not None else size, seed=seed)

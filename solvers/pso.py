@@ -14,57 +14,123 @@ infeasible particles, an SQP local search from the best point, and restarts.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from problems.problem import Problem
-from solvers import options as opt
 from solvers.evaluation import BudgetExhausted, Evaluations
 from solvers.feasibility import best_index, better, worst_index
 from solvers.local import polish, repair
 from solvers.result import UNFINISHED, Result, judge
+from trajopt import checks as opt
 
-DEFAULTS = {
-    "preset": "default",
-    "swarm_size": 40,
-    "max_iterations": None,
-    "max_evaluations": None,
-    "max_time": None,
-    "c1": 1.49445,
-    "c2": 1.49445,
-    "w_min": 0.4,
-    "w_max": 0.9,
-    "v_max": 0.2,
-    "constraint_handling": "feasibility",
-    "penalty_factor": 1e6,
-    "stagnation_window": 20,
-    "reseed_share": 0.2,
-    "mutation": True,
-    "adaptive_mutation": True,
-    "mutation_scale": 0.1,
-    "boundary": "clamp",
-    "target": None,
-    "stall_window": None,
-    "feasibility_tol": 1e-6,
-    "improvement_tol": 1e-8,
-    "epsilon_control": 0.2,
-    "epsilon_exponent": 5.0,
-    "repair": True,
-    "repair_probability": 0.05,
-    "repair_steps": 3,
-    "local_search": True,
-    "local_iterations": 100,
-    "local_period": 0.2,
-    "restarts": True,
-    "initial_guess": True,
-    "exact_jacobian": False,
-    "constraint_scale": None,
-    "initial_swarm": None,
-    "callback": None,
-    "progress": False,
-    "keep_swarm": False,
-}
+
+@dataclass(frozen=True)
+class PSOOptions:
+    """The options of :class:`ConstrainedPSO`, checked when made (errors name the option and
+    the value); docs/solvers.md has their reference, :class:`ConstrainedPSO` their meaning.
+    ``PSOOptions.of(**given)`` applies the preset and the budget rule."""
+
+    preset: str = "default"
+    swarm_size: int = 40
+    max_iterations: int | None = None
+    max_evaluations: int | None = None
+    max_time: float | None = None
+    c1: float = 1.49445
+    c2: float = 1.49445
+    w_min: float = 0.4
+    w_max: float = 0.9
+    v_max: float = 0.2
+    constraint_handling: str = "feasibility"
+    penalty_factor: float = 1e6
+    stagnation_window: int = 20
+    reseed_share: float = 0.2
+    mutation: bool = True
+    adaptive_mutation: bool = True
+    mutation_scale: float = 0.1
+    boundary: str = "clamp"
+    target: float | None = None
+    stall_window: int | None = None
+    feasibility_tol: float = 1e-6
+    improvement_tol: float = 1e-8
+    epsilon_control: float = 0.2
+    epsilon_exponent: float = 5.0
+    repair: bool = True
+    repair_probability: float = 0.05
+    repair_steps: int = 3
+    local_search: bool = True
+    local_iterations: int = 100
+    local_period: float = 0.2
+    restarts: bool = True
+    initial_guess: bool = True
+    exact_jacobian: bool = False
+    constraint_scale: float | np.ndarray | None = None
+    initial_swarm: np.ndarray | None = None
+    callback: Callable | None = None
+    progress: bool = False
+    keep_swarm: bool = False
+
+    @classmethod
+    def of(cls, **given) -> PSOOptions:
+        """The options of ``given`` over the preset's over the defaults; without any budget,
+        :data:`DEFAULT_ITERATIONS` iterations."""
+        preset = given.get("preset", "default")
+        opt.choice("preset", preset, tuple(PRESETS))
+        merged = opt.merge("ConstrainedPSO", DEFAULTS, {**PRESETS[preset], **given})
+        if all(merged[k] is None for k in BUDGETS):
+            merged["max_iterations"] = DEFAULT_ITERATIONS
+        return cls(**merged)
+
+    def __post_init__(self) -> None:
+        opt.choice("preset", self.preset, tuple(PRESETS))
+        opt.integer("swarm_size", self.swarm_size, 2)
+        opt.integer("max_iterations", self.max_iterations, 1, optional=True)
+        opt.integer("max_evaluations", self.max_evaluations, 1, optional=True)
+        if self.max_evaluations is not None and self.max_evaluations < self.swarm_size:
+            raise ValueError(f"option max_evaluations ({self.max_evaluations}) is below one "
+                             f"swarm evaluation (swarm_size {self.swarm_size})")
+        opt.number("max_time", self.max_time, optional=True)
+        for name in ("c1", "c2", "penalty_factor", "mutation_scale", "improvement_tol"):
+            opt.number(name, getattr(self, name), strict=False)
+        opt.number("w_min", self.w_min, strict=False)
+        opt.number("w_max", self.w_max, strict=False)
+        if self.w_min > self.w_max:
+            raise ValueError(f"option w_min ({self.w_min!r}) must not exceed w_max "
+                             f"({self.w_max!r})")
+        opt.number("v_max", self.v_max, maximum=1.0)
+        opt.choice("constraint_handling", self.constraint_handling, ("feasibility", "penalty"))
+        opt.choice("boundary", self.boundary, ("clamp", "reflect"))
+        opt.integer("stagnation_window", self.stagnation_window, 1)
+        opt.number("reseed_share", self.reseed_share, strict=False, maximum=1.0)
+        opt.number("target", self.target, minimum=-np.inf, optional=True)
+        opt.integer("stall_window", self.stall_window, 1, optional=True)
+        opt.number("feasibility_tol", self.feasibility_tol, strict=False)
+        opt.number("epsilon_control", self.epsilon_control, strict=False, maximum=1.0)
+        opt.number("epsilon_exponent", self.epsilon_exponent, strict=False)
+        opt.number("repair_probability", self.repair_probability, strict=False, maximum=1.0)
+        opt.integer("repair_steps", self.repair_steps, 1)
+        opt.integer("local_iterations", self.local_iterations, 1)
+        opt.number("local_period", self.local_period, strict=False, maximum=1.0)
+        for name in ("mutation", "adaptive_mutation", "repair", "local_search", "restarts",
+                     "initial_guess", "exact_jacobian", "progress", "keep_swarm"):
+            opt.boolean(name, getattr(self, name))
+        if self.constraint_scale is not None:  # its length is checked against the problem
+            try:
+                scale = np.asarray(self.constraint_scale, dtype=float)
+            except (TypeError, ValueError):
+                scale = np.array(np.nan)
+            if scale.ndim > 1 or not np.all(np.isfinite(scale) & (scale > 0)):
+                raise ValueError(f"option constraint_scale must be a positive finite number or "
+                                 f"1-D array, got {self.constraint_scale!r}")
+        if self.callback is not None and not callable(self.callback):
+            raise ValueError(f"option callback must be callable, got {self.callback!r}")
+
+
+DEFAULTS = {f.name: f.default for f in fields(PSOOptions)}
+"""Every option's default, by name."""
 
 PRESETS = {
     "default": {},
@@ -184,56 +250,9 @@ class ConstrainedPSO:
     name = "pso"
 
     def __init__(self, **options) -> None:
-        preset = options.get("preset", "default")
-        opt.choice("preset", preset, tuple(PRESETS))
-        o = opt.merge("ConstrainedPSO", DEFAULTS, {**PRESETS[preset], **options})
-        if preset != "default":
-            self.name = f"pso-{preset}"
-        opt.integer("swarm_size", o["swarm_size"], 2)
-        opt.integer("max_iterations", o["max_iterations"], 1, optional=True)
-        opt.integer("max_evaluations", o["max_evaluations"], 1, optional=True)
-        if o["max_evaluations"] is not None and o["max_evaluations"] < o["swarm_size"]:
-            raise ValueError(f"option max_evaluations ({o['max_evaluations']}) is below one "
-                             f"swarm evaluation (swarm_size {o['swarm_size']})")
-        opt.number("max_time", o["max_time"], optional=True)
-        for name in ("c1", "c2", "penalty_factor", "mutation_scale", "improvement_tol"):
-            opt.number(name, o[name], strict=False)
-        opt.number("w_min", o["w_min"], strict=False)
-        opt.number("w_max", o["w_max"], strict=False)
-        if o["w_min"] > o["w_max"]:
-            raise ValueError(f"option w_min ({o['w_min']!r}) must not exceed w_max "
-                             f"({o['w_max']!r})")
-        opt.number("v_max", o["v_max"], maximum=1.0)
-        opt.choice("constraint_handling", o["constraint_handling"], ("feasibility", "penalty"))
-        opt.choice("boundary", o["boundary"], ("clamp", "reflect"))
-        opt.integer("stagnation_window", o["stagnation_window"], 1)
-        opt.number("reseed_share", o["reseed_share"], strict=False, maximum=1.0)
-        opt.number("target", o["target"], minimum=-np.inf, optional=True)
-        opt.integer("stall_window", o["stall_window"], 1, optional=True)
-        opt.number("feasibility_tol", o["feasibility_tol"], strict=False)
-        opt.number("epsilon_control", o["epsilon_control"], strict=False, maximum=1.0)
-        opt.number("epsilon_exponent", o["epsilon_exponent"], strict=False)
-        opt.number("repair_probability", o["repair_probability"], strict=False, maximum=1.0)
-        opt.integer("repair_steps", o["repair_steps"], 1)
-        opt.integer("local_iterations", o["local_iterations"], 1)
-        opt.number("local_period", o["local_period"], strict=False, maximum=1.0)
-        for name in ("mutation", "adaptive_mutation", "repair", "local_search", "restarts",
-                     "initial_guess", "exact_jacobian", "progress", "keep_swarm"):
-            if not isinstance(o[name], bool):
-                raise ValueError(f"option {name} must be True or False, got {o[name]!r}")
-        if o["constraint_scale"] is not None:  # its length is checked against the problem
-            try:
-                scale = np.asarray(o["constraint_scale"], dtype=float)
-            except (TypeError, ValueError):
-                scale = np.array(np.nan)
-            if scale.ndim > 1 or not np.all(np.isfinite(scale) & (scale > 0)):
-                raise ValueError(f"option constraint_scale must be a positive finite number or "
-                                 f"1-D array, got {o['constraint_scale']!r}")
-        if o["callback"] is not None and not callable(o["callback"]):
-            raise ValueError(f"option callback must be callable, got {o['callback']!r}")
-        if all(o[k] is None for k in BUDGETS):
-            o["max_iterations"] = DEFAULT_ITERATIONS
-        self.options = o
+        self.options = PSOOptions.of(**options)
+        if self.options.preset != "default":
+            self.name = f"pso-{self.options.preset}"
 
     @classmethod
     def paper(cls, **options) -> ConstrainedPSO:
@@ -262,29 +281,29 @@ class _Run:
         self.o = o = pso.options
         self.pso, self.problem, self.seed = pso, problem, seed
         self.lower, self.upper = problem.lower, problem.upper
-        self.size, self.n = o["swarm_size"], problem.n_var
-        scale = _scale(o["constraint_scale"], problem)
+        self.size, self.n = o.swarm_size, problem.n_var
+        scale = _scale(o.constraint_scale, problem)
         starts = [rows for rows in (_initial_swarm(x0, problem, "x0"),
-                                    _initial_swarm(o["initial_swarm"], problem,
+                                    _initial_swarm(o.initial_swarm, problem,
                                                    "option initial_swarm")) if rows is not None]
         if starts and sum(map(len, starts)) > self.size:
             raise ValueError(f"x0 and option initial_swarm have {sum(map(len, starts))} rows, "
                              f"more than swarm_size {self.size}")
-        guess = problem.default_guess() if o["initial_guess"] else None
+        guess = problem.default_guess() if o.initial_guess else None
         if guess is not None:
             starts.append(np.clip(guess, self.lower, self.upper)[None, :])
         self.x0 = np.vstack(starts)[: self.size] if starts else None
         self.rng = np.random.default_rng(seed)
         self.start = time.perf_counter()
-        self.ev = Evaluations(problem, scale, o["max_evaluations"], o["max_time"], self.start,
-                              o["exact_jacobian"])
-        self.v_max = o["v_max"] * (self.upper - self.lower)
-        self.nit, self.eps, self.w, self.rate, self.sigma = 0, 0.0, o["w_max"], 0.0, 1.0
+        self.ev = Evaluations(problem, scale, o.max_evaluations, o.max_time, self.start,
+                              o.exact_jacobian)
+        self.v_max = o.v_max * (self.upper - self.lower)
+        self.nit, self.eps, self.w, self.rate, self.sigma = 0, 0.0, o.w_max, 0.0, 1.0
         self.since_better, self.polished = 0, None
-        self.next_local = o["local_period"]
+        self.next_local = o.local_period
         keys = ("f", "violation", "w", "success_rate", "epsilon", "nfev", "njev")
         self.history: dict[str, list] = {k: [] for k in keys}
-        if o["keep_swarm"]:
+        if o.keep_swarm:
             self.history.update(swarm_f=[], swarm_violation=[])
 
     # -- evaluation as compared -------------------------------------------------------------
@@ -293,23 +312,23 @@ class _Run:
                                                                     np.ndarray]:
         """F, V, G as the swarm compares them (penalty mode: F + penalty·V with V = 0)."""
         F, V, G = self.ev.evaluate(X, charge)
-        return self.compared(F, V), (V if self.o["constraint_handling"] == "feasibility"
+        return self.compared(F, V), (V if self.o.constraint_handling == "feasibility"
                                      else np.zeros_like(V)), G
 
     def compared(self, F: np.ndarray, V: np.ndarray) -> np.ndarray:
-        if self.o["constraint_handling"] == "penalty":
-            return F + self.o["penalty_factor"] * V
+        if self.o.constraint_handling == "penalty":
+            return F + self.o.penalty_factor * V
         return F
 
     def progress(self) -> float:
         """Share of the tightest budget used."""
         o, shares = self.o, []
-        if o["max_iterations"] is not None:
-            shares.append(self.nit / o["max_iterations"])
-        if o["max_evaluations"] is not None:
-            shares.append(self.ev.cost / o["max_evaluations"])
-        if o["max_time"] is not None:
-            shares.append(self.ev.elapsed() / o["max_time"])
+        if o.max_iterations is not None:
+            shares.append(self.nit / o.max_iterations)
+        if o.max_evaluations is not None:
+            shares.append(self.ev.cost / o.max_evaluations)
+        if o.max_time is not None:
+            shares.append(self.ev.elapsed() / o.max_time)
         return max(shares)
 
     # -- the swarm ---------------------------------------------------------------------------
@@ -327,7 +346,7 @@ class _Run:
         self.p_x, self.p_f, self.p_v = self.x.copy(), self.f.copy(), self.viol.copy()
         if first:
             self.eps0 = (float(np.quantile(self.viol[np.isfinite(self.viol)], 0.2))
-                         if self.o["epsilon_control"] > 0 and np.isfinite(self.viol).any()
+                         if self.o.epsilon_control > 0 and np.isfinite(self.viol).any()
                          else 0.0)
             self.eps = self.eps0
         self.g = best_index(self.p_f, self.p_v, self.eps)
@@ -342,9 +361,9 @@ class _Run:
             while True:
                 if self.ev.remaining() < self.size:
                     return "max_evaluations"
-                if o["max_time"] is not None and self.ev.elapsed() >= o["max_time"]:
+                if o.max_time is not None and self.ev.elapsed() >= o.max_time:
                     return "max_time"
-                if o["max_iterations"] is not None and self.nit >= o["max_iterations"]:
+                if o.max_iterations is not None and self.nit >= o.max_iterations:
                     return "max_iterations"
                 self.iterate()
                 self.record()
@@ -352,11 +371,11 @@ class _Run:
                     bar.update(1)
                     bar.set_postfix(f=f"{self.ev.archive.f:.6g}", V=f"{self.ev.archive.v:.2g}")
                 a = self.ev.archive
-                if o["target"] is not None and a.v == 0 and a.f <= o["target"]:
+                if o.target is not None and a.v == 0 and a.f <= o.target:
                     return "target"
-                if o["stall_window"] is not None and self.since_better >= o["stall_window"]:
+                if o.stall_window is not None and self.since_better >= o.stall_window:
                     return "stall"
-                if o["callback"] is not None and o["callback"](self.result("running")):
+                if o.callback is not None and o.callback(self.result("running")):
                     return "callback"
         except BudgetExhausted as stop:
             return stop.status
@@ -370,32 +389,32 @@ class _Run:
         """One iteration: move, evaluate, repair, update the bests, mutate, handle stagnation."""
         o, rng = self.o, self.rng
         r1, r2 = rng.random((self.size, self.n)), rng.random((self.size, self.n))
-        x, v = pso_step(self.x, self.v, self.p_x, self.p_x[self.g], self.w, o["c1"], o["c2"],
+        x, v = pso_step(self.x, self.v, self.p_x, self.p_x[self.g], self.w, o.c1, o.c2,
                         r1, r2, self.v_max)
-        self.x, self.v = keep_in_box(x, v, self.lower, self.upper, o["boundary"])
+        self.x, self.v = keep_in_box(x, v, self.lower, self.upper, o.boundary)
         self.f, self.viol, self.G = self.evaluate(self.x)
         self.nit += 1
-        if o["repair"] and o["constraint_handling"] == "feasibility":
+        if o.repair and o.constraint_handling == "feasibility":
             chosen = np.flatnonzero((self.viol > 0) & (rng.random(self.size)
-                                                        < o["repair_probability"]))
+                                                        < o.repair_probability))
             if chosen.size:
                 X, F, V, G = repair(self.ev, self.x[chosen], self.f[chosen], self.viol[chosen],
-                                    self.G[chosen], o["repair_steps"], self.lower, self.upper)
+                                    self.G[chosen], o.repair_steps, self.lower, self.upper)
                 self.x[chosen], self.f[chosen], self.viol[chosen], self.G[chosen] = X, F, V, G
-        self.eps = epsilon_level(self.eps0, self.progress(), o["epsilon_control"],
-                                 o["epsilon_exponent"])
+        self.eps = epsilon_level(self.eps0, self.progress(), o.epsilon_control,
+                                 o.epsilon_exponent)
         improved = better(self.f, self.viol, self.p_f, self.p_v, self.eps)
         self.p_x[improved], self.p_f[improved], self.p_v[improved] = \
             self.x[improved], self.f[improved], self.viol[improved]
         self.rate = float(improved.mean())
-        self.w = inertia_weight(self.rate, o["w_min"], o["w_max"])
+        self.w = inertia_weight(self.rate, o.w_min, o.w_max)
         self.update_gbest()
-        if o["mutation"] and o["adaptive_mutation"]:
+        if o.mutation and o.adaptive_mutation:
             self.mutate(adaptive=True)
-        if self.since_better > 0 and self.since_better % o["stagnation_window"] == 0:
+        if self.since_better > 0 and self.since_better % o.stagnation_window == 0:
             self.stagnation()
-        elif o["local_search"] and o["local_period"] > 0 and self.progress() >= self.next_local:
-            self.next_local = self.progress() + o["local_period"]
+        elif o.local_search and o.local_period > 0 and self.progress() >= self.next_local:
+            self.next_local = self.progress() + o.local_period
             self.exploit()
 
     def update_gbest(self) -> None:
@@ -404,7 +423,7 @@ class _Run:
         than a share VIOLATION_GAIN (infeasible)."""
         g = best_index(self.p_f, self.p_v, self.eps)
         f, v = self.p_f[g], self.p_v[g]
-        tol = self.o["improvement_tol"] * max(1.0, abs(self.g_f)) if np.isfinite(self.g_f) \
+        tol = self.o.improvement_tol * max(1.0, abs(self.g_f)) if np.isfinite(self.g_f) \
             else 0.0
         infeasible = self.g_v > self.eps
         if better(f, v, self.g_f, self.g_v, self.eps) and (
@@ -435,11 +454,11 @@ class _Run:
         worst = worst_index(self.f, self.viol, self.eps)
         g_x = self.p_x[self.g].copy()
         if adaptive:
-            floor = (o["mutation_scale"] * 1e-3 * width) ** 2
+            floor = (o.mutation_scale * 1e-3 * width) ** 2
             cov = np.atleast_2d(np.cov(self.p_x, rowvar=False)) + np.diag(floor)
             step = self.sigma * (np.linalg.cholesky(cov) @ rng.normal(size=self.n))
         else:
-            step = o["mutation_scale"] * width * rng.normal(size=self.n)
+            step = o.mutation_scale * width * rng.normal(size=self.n)
         self.replace(np.array([worst]), np.clip(g_x + step, self.lower, self.upper)[None, :])
         if adaptive:
             won = bool(better(self.f[worst], self.viol[worst], self.g_f, self.g_v, self.eps))
@@ -454,10 +473,10 @@ class _Run:
         g_x = self.p_x[self.g]
         if self.polished is not None and np.array_equal(self.polished, g_x):
             return False
-        found = polish(self.ev, g_x.copy(), self.lower, self.upper, o["local_iterations"])
+        found = polish(self.ev, g_x.copy(), self.lower, self.upper, o.local_iterations)
         self.polished = g_x.copy()
         f = self.compared(np.array([found.f]), np.array([found.v]))[0]
-        v = found.v if o["constraint_handling"] == "feasibility" else 0.0
+        v = found.v if o.constraint_handling == "feasibility" else 0.0
         if found.x is None or not better(f, v, self.g_f, self.g_v, self.eps):
             return False
         worst = worst_index(self.f, self.viol, self.eps)
@@ -471,17 +490,17 @@ class _Run:
         """Local search from gbest (:meth:`exploit`); if that brings nothing, a restart;
         without either, the paper's rule: mutate the worst, re-seed a share."""
         o = self.o
-        if o["local_search"] and self.exploit():
+        if o.local_search and self.exploit():
             return
-        if o["restarts"]:
+        if o.restarts:
             self.start_swarm(first=False)
             self.polished = None
             return
-        if o["mutation"] and not o["adaptive_mutation"]:
+        if o.mutation and not o.adaptive_mutation:
             self.mutate(adaptive=False)
         worst = worst_index(self.f, self.viol, self.eps)
         others = np.delete(np.arange(self.size), worst)
-        count = int(round(o["reseed_share"] * len(others)))
+        count = int(round(o.reseed_share * len(others)))
         if count:
             chosen = self.rng.choice(others, size=count, replace=False)
             self.replace(chosen, self.rng.uniform(self.lower, self.upper, (count, self.n)))
@@ -496,24 +515,24 @@ class _Run:
                            ("success_rate", self.rate), ("epsilon", self.eps),
                            ("nfev", self.ev.nfev), ("njev", self.ev.njev)):
             h[key].append(value)
-        if self.o["keep_swarm"]:
+        if self.o.keep_swarm:
             h["swarm_f"].append(self.f.copy())
             h["swarm_violation"].append(self.viol.copy())
 
     def _progress_bar(self):
         o = self.o
-        if not o["progress"]:
+        if not o.progress:
             return None
         from tqdm.auto import tqdm
 
-        totals = [t for t in (o["max_iterations"], o["max_evaluations"] and
-                              o["max_evaluations"] // self.size) if t]
+        totals = [t for t in (o.max_iterations, o.max_evaluations and
+                              o.max_evaluations // self.size) if t]
         return tqdm(total=min(totals) if totals else None, desc=self.pso.name, unit="it",
                     leave=False)
 
     def result(self, status: str) -> Result:
         a, o = self.ev.archive, self.o
-        feasible = bool(a.v <= o["feasibility_tol"])
+        feasible = bool(a.v <= o.feasibility_tol)
         messages = {"max_iterations": "iteration budget used", "max_evaluations":
                     "evaluation budget used", "max_time": "time budget used",
                     "target": "target reached", "stall": "no improvement over the stall window",

@@ -150,7 +150,7 @@ def test_ipopt_options_are_checked_by_ipopt_before_any_work():
     with pytest.raises(ValueError, match='"bogus" is not a valid setting for Option: '
                                          "mu_strategy"):
         solvers.Hybrid(ipopt={"ipopt_options": {"mu_strategy": "bogus"}})
-    assert solvers.Ipopt(ipopt_options={"mu_strategy": "adaptive"}).options["ipopt_options"]
+    assert solvers.Ipopt(ipopt_options={"mu_strategy": "adaptive"}).options.ipopt_options
 
 
 @pytest.mark.parametrize("spread", [0.0, -0.1, float("nan"), "0.1"])

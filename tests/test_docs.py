@@ -6,6 +6,7 @@ from __future__ import annotations
 import inspect
 import re
 import subprocess
+from dataclasses import fields
 from pathlib import Path
 
 from solvers import hybrid, ipopt, peers, pso
@@ -22,7 +23,8 @@ def reference(heading: str) -> dict[str, str]:
 
 def test_options_reference_is_the_code():
     for heading, defaults in (("`ConstrainedPSO`", pso.DEFAULTS), ("`Ipopt`", ipopt.DEFAULTS),
-                              ("Peers (`solvers.peers`)", peers.PyswarmsPSO.DEFAULTS)):
+                              ("Peers (`solvers.peers`)",
+                               {f.name: f.default for f in fields(peers.PyswarmsOptions)})):
         documented = reference(heading)
         assert list(documented) == list(defaults), heading
         for name, value in defaults.items():

@@ -107,12 +107,12 @@ def test_hybrid_swarm_has_the_paper_budget_unless_given_one():
     budgets = ("max_iterations", "max_evaluations", "max_time")
     for pso in (None, {"max_evaluations": None}, {"preset": "paper"}):
         options = Hybrid(pso=pso).pso.options
-        assert [(k, options[k]) for k in budgets if options[k] is not None] == [
+        assert [(k, getattr(options, k)) for k in budgets if getattr(options, k) is not None] == [
             ("max_evaluations", 12_000)]
     for budget, value in (("max_iterations", 50), ("max_time", 5.0), ("max_evaluations", 900)):
         options = Hybrid(pso={budget: value, "swarm_size": 30}).pso.options
-        assert options[budget] == value and options["swarm_size"] == 30
-        assert [k for k in budgets if options[k] is not None] == [budget]
+        assert getattr(options, budget) == value and options.swarm_size == 30
+        assert [k for k in budgets if getattr(options, k) is not None] == [budget]
     with pytest.raises(ValueError, match="max_evaluations.*default swarm budget"):
         Hybrid(pso={"swarm_size": 20_000})
     with pytest.raises(ValueError, match=r"unknown ConstrainedPSO option\(s\) \['bogus'\]") as bad:

@@ -12,7 +12,7 @@ from problems.benchmarks import CEC2006
 from solvers import ConstrainedPSO, local
 from solvers.evaluation import Evaluations
 from solvers.local import MARGIN, polish, repair, repair_step
-from solvers.pso import DEFAULT_ITERATIONS, PRESETS
+from solvers.pso import DEFAULT_ITERATIONS, DEFAULTS, PRESETS
 
 
 def boundary_problem() -> problems.Problem:
@@ -97,7 +97,7 @@ def test_a_time_budget_alone_is_not_cut_by_iterations():
     p = problems.from_functions(lambda X: (X**2).sum(axis=1), None, [-1.0], [1.0])
     r = ConstrainedPSO.paper(swarm_size=4, max_time=1.0).solve(p, seed=0)
     assert r.status == "max_time" and r.nit > DEFAULT_ITERATIONS
-    assert ConstrainedPSO().options["max_iterations"] == DEFAULT_ITERATIONS
+    assert ConstrainedPSO().options.max_iterations == DEFAULT_ITERATIONS
 
 
 def test_derivatives_are_charged_to_the_budget():
@@ -162,17 +162,17 @@ def test_same_seed_same_history_with_every_addition():
     np.testing.assert_array_equal(a.x, b.x)
 
 
-def test_paper_preset_is_spec_section_5():
+def test_paper_preset_is_model_section_5():
     paper = ConstrainedPSO.paper()
     o = paper.options
     assert paper.name == "pso-paper" and ConstrainedPSO(preset="paper").options == o
-    assert (o["swarm_size"], o["max_iterations"], o["c1"], o["c2"], o["w_min"], o["w_max"],
-            o["v_max"]) == (40, 300, 1.49445, 1.49445, 0.4, 0.9, 0.2)
-    assert (o["constraint_handling"], o["stagnation_window"], o["reseed_share"]) == \
+    assert (o.swarm_size, o.max_iterations, o.c1, o.c2, o.w_min, o.w_max,
+            o.v_max) == (40, 300, 1.49445, 1.49445, 0.4, 0.9, 0.2)
+    assert (o.constraint_handling, o.stagnation_window, o.reseed_share) == \
         ("feasibility", 20, 0.2)
-    assert not (o["repair"] or o["local_search"] or o["restarts"] or o["adaptive_mutation"])
-    assert ConstrainedPSO.paper(swarm_size=12).options["swarm_size"] == 12
-    assert set(PRESETS["paper"]) < set(ConstrainedPSO().options)
+    assert not (o.repair or o.local_search or o.restarts or o.adaptive_mutation)
+    assert ConstrainedPSO.paper(swarm_size=12).options.swarm_size == 12
+    assert set(PRESETS["paper"]) < set(DEFAULTS)
 
 
 def test_paper_preset_rules_on_a_run():

@@ -1,4 +1,5 @@
-"""Validation of solver options: errors name the option and the value, before any work."""
+"""Checks of options, one home for problems and solvers: errors name the option and the value,
+before any work."""
 
 from __future__ import annotations
 
@@ -15,12 +16,15 @@ def merge(solver: str, defaults: dict, given: dict) -> dict:
     return {**defaults, **given}
 
 
-def integer(name: str, value, minimum: int, optional: bool = False) -> None:
-    """``value`` is an int ≥ ``minimum`` (or None when ``optional``)."""
+def integer(name: str, value, minimum: int, optional: bool = False,
+            maximum: int | None = None) -> None:
+    """``value`` is an int ≥ ``minimum`` (and ≤ ``maximum``; or None when ``optional``)."""
     if optional and value is None:
         return
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ValueError(f"option {name} must be an integer >= {minimum}, got {value!r}")
+    ok = not isinstance(value, bool) and isinstance(value, int) and value >= minimum
+    if not ok or (maximum is not None and value > maximum):
+        span = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise ValueError(f"option {name} must be an integer {span}, got {value!r}")
 
 
 def number(name: str, value, minimum: float = 0.0, strict: bool = True,
@@ -55,3 +59,14 @@ def choice(name: str, value, valid: tuple[str, ...]) -> None:
     """``value`` is one of ``valid``."""
     if value not in valid:
         raise ValueError(f"option {name} must be one of {list(valid)}, got {value!r}")
+
+
+def pair(name: str, value) -> tuple[float, float]:
+    """``value`` as a finite (lower, upper) pair of floats."""
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"option {name} must be a (lower, upper) pair, got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"option {name} must be finite, got {value!r}")
+    return lo, hi

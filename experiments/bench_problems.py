@@ -35,15 +35,15 @@ REFERENCE_STEPS = 400  # converged: the Magnus error falls as N⁻⁶ (below 1e-
 
 def pinocchio_evaluation(p: problems.ScenarioProblem, geom, x: np.ndarray) -> dict:
     """The work of one ``evaluate`` row, by Pinocchio and coal in Python."""
-    cp = p.bezier.control_points(x)
-    tf = float(p.bezier.tf_rule(cp))
+    cp = p.transcription.bezier.control_points(x)
+    tf = float(p.transcription.bezier.tf_rule(cp))
     quats = ref.attitude_loop(p.robot, cp, p.options.steps)
     theta_f = cp[:, -1]
     r_g = ref.system_com(p.robot, cp[:, 0])
     base = ref.base_pose_from_com(p.robot, theta_f, quats[-1], r_g)
     ee_pos, _ = ref.ee_poses(p.robot, theta_f, quats[-1], base)
     goals = p.goal_frames(tf)
-    thetas = p.bezier.sample(cp, tf, np.linspace(0.0, 1.0, p.options.check_times))[0]
+    thetas = p.transcription.bezier.sample(cp, tf, np.linspace(0.0, 1.0, p.options.check_times))[0]
     d_min = min(ref.capsule_clearances(p.robot, geom, th).min() for th in thetas)
     return {"e_p": max(np.linalg.norm(ee_pos[a] - g[0]) for a, g in enumerate(goals)),
             "d_min": d_min}
@@ -58,17 +58,17 @@ def rotation_angle(q1: np.ndarray, q2: np.ndarray) -> float:
 def accuracy(p: problems.ScenarioProblem, X: np.ndarray) -> dict[str, float]:
     """Largest errors of ``p``'s options over the points X: final base attitude (rad) against
     the scheme at REFERENCE_STEPS and against solve_ivp, and Φ_int relative to REFERENCE_STEPS."""
-    fine = Rollout(p.model, p.options.degree, REFERENCE_STEPS)
+    fine = Rollout(p.transcription.model, p.options.degree, REFERENCE_STEPS)
     converged = problems.get(p.scenario.name, steps=REFERENCE_STEPS, compiled=False)
     phi = p.term_names.index("phi_int")
     out = {"converged": 0.0, "solve_ivp": 0.0, "phi_int": 0.0}
     for x in X:
-        cp = p.bezier.control_points(x)
+        cp = p.transcription.bezier.control_points(x)
         tf = p.execution_time(x)
         final = p.rollout(x).base_quat[-1]
         reference = np.array(fine.function(cp)[2][:, -1]).ravel()
-        exact = ref.replay_kinematics(p.robot, p.bezier.motion(cp, tf), tf, rtol=1e-12,
-                                      atol=1e-14)
+        exact = ref.replay_kinematics(p.robot, p.transcription.bezier.motion(cp, tf), tf,
+                                      rtol=1e-12, atol=1e-14)
         phi_ref = converged.evaluate_all(x[None])[2][0, phi]
         out["converged"] = max(out["converged"], rotation_angle(final, reference))
         out["solve_ivp"] = max(out["solve_ivp"], rotation_angle(final, exact))
@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> float:
     threads = fast.batched.threads
     portable = BatchedFunction(compile_function(fast.transcription.lane_evaluator(),
                                                 PORTABLE_FLAGS), threads)
-    scalar = BatchedFunction(compile_function(fast.evaluator), threads)
+    scalar = BatchedFunction(compile_function(fast.transcription.evaluator), threads)
     casadi_map = BatchedFunction(fast.batched.fn, threads, use_pool=False)
     XP = fast.batch_inputs(X)
     for other in (portable, scalar, casadi_map):

@@ -154,7 +154,7 @@ def replay(problem, traj: Trajectory) -> dict[str, float]:
     if problem.options.base == "fixed":
         return {}
     robot = problem.robot
-    motion = problem.bezier.motion(traj.control_points, traj.tf)
+    motion = problem.transcription.bezier.motion(traj.control_points, traj.tf)
     quat = ref.replay_kinematics(robot, motion, traj.tf)
     base = ref.base_pose_from_com(robot, traj.theta[-1], quat,
                                   ref.system_com(robot, traj.theta[0]))

@@ -55,12 +55,8 @@ class ScenarioProblem(Problem):
             else f"{scenario.name}[fixed]"
         self.robot = load(scenario.robot) if isinstance(scenario.robot, str) else scenario.robot
         tr = self.transcription = BezierShooting(scenario, self.robot, self.options)
-        self.model, self.bezier, self.rollout_model = tr.model, tr.bezier, tr.rollout_model
-        self.clearance, self.pair_names = tr.clearance, tr.pair_names
-        self.function, self.evaluator = tr.function, tr.evaluator
-        self.term_names, self.n_task_rows, self.n_con = tr.term_names, tr.n_task_rows, tr.n_con
-        self.parameters = tr.parameters
-        self.lower, self.upper = self.bezier.lower_bounds, self.bezier.upper_bounds
+        self.pair_names, self.term_names, self.n_con = tr.pair_names, tr.term_names, tr.n_con
+        self.lower, self.upper = tr.bezier.lower_bounds, tr.bezier.upper_bounds
         self._batched: BatchedFunction | None = None
         self._batched_jacobian: BatchedFunction | None = None
         self._building = threading.Lock()
@@ -80,12 +76,12 @@ class ScenarioProblem(Problem):
         return self._batched
 
     def _build_batched(self) -> BatchedFunction:
-        fn = self.evaluator
+        fn = self.transcription.evaluator
         if self.options.compiled and codegen.find_compiler() is not None:
             with codegen.CASADI_LOCK:  # a CasADi build
                 lanes = self.transcription.lane_evaluator()
             fn = compile_function(lanes, fallback=fn)
-        if self.options.compiled and fn is self.evaluator:  # no compiler, or no lanes:
+        if self.options.compiled and fn is self.transcription.evaluator:  # no compiler or lanes:
             fn = compile_function(fn)  # CasADi's kernels, or the VM with a warning
         return BatchedFunction(fn, self.options.threads)
 
@@ -109,7 +105,7 @@ class ScenarioProblem(Problem):
     def batch_inputs(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The inputs of :attr:`batched` for the batch X (m, n_var): X and the task's numbers
         p as one row, which every point shares."""
-        return X, self.parameters.values[None, :]
+        return X, self.transcription.parameters.values[None, :]
 
     def evaluate_all(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """F (m,), G (m, n_con) and the terms (m, len(term_names); e_p in m, Φ_int in rad², ...)
@@ -147,7 +143,7 @@ class ScenarioProblem(Problem):
 
     def execution_time(self, x: np.ndarray) -> float:
         """t_f of x, s."""
-        return float(self.bezier.execution_time(self.check_point(x, "x")[None, :])[0])
+        return float(self.transcription.bezier.execution_time(self.check_point(x, "x")[None, :])[0])
 
     # -- a solution: motion, analysis -----------------------------------------------------------
 
@@ -156,8 +152,8 @@ class ScenarioProblem(Problem):
         return self._motion(self.check_point(x, "x", in_box=True))[0]
 
     def _motion(self, x: np.ndarray) -> tuple[Trajectory, np.ndarray | None]:
-        p = self.bezier.control_points(x)
-        traj = self.rollout_model.trajectory(p, self.execution_time(x))
+        p = self.transcription.bezier.control_points(x)
+        traj = self.transcription.rollout_model.trajectory(p, self.execution_time(x))
         clear = self.clearances(traj.theta)
         if clear is None:
             return traj, None
@@ -166,9 +162,9 @@ class ScenarioProblem(Problem):
     def clearances(self, theta: np.ndarray) -> np.ndarray | None:
         """Clearance (m) of every checked capsule pair (rows, in the order of ``pair_names``)
         at each row of joint angles θ (K, n_joints): (n_pairs, K); None without checks."""
-        if self.clearance is None:
+        if self.transcription.clearance is None:
             return None
-        return np.array(self.clearance.map(len(theta))(np.asarray(theta).T))
+        return np.array(self.transcription.clearance.map(len(theta))(np.asarray(theta).T))
 
     def metrics(self, x: np.ndarray, torques: bool = True) -> dict:
         """The table's columns for x (SI units, rad) and ``success`` per model §4.
@@ -201,7 +197,7 @@ class ScenarioProblem(Problem):
             tau = joint_torques(self.robot, traj.theta, traj.theta_dot, traj.theta_ddot,
                                 self.options.base)
             out["torque_max"] = float(np.abs(tau).max())
-        out["success"] = succeeded(out, G[0][self.n_task_rows:],
+        out["success"] = succeeded(out, G[0][self.transcription.n_task_rows:],
                                    self.options.phi_f_max if self.scenario.reactionless else None)
         return Analysis(out, traj, clear, tau)
 
@@ -211,7 +207,7 @@ class ScenarioProblem(Problem):
         """Numeric goal frames at time tf (s): (position, rotation, velocity or None) per arm."""
         return [(np.array(f.pos).ravel(), np.array(f.rot),
                  None if f.vel is None else np.array(f.vel).ravel())
-                for f in self.scenario.task.frames(self.model, tf)]
+                for f in self.scenario.task.frames(self.transcription.model, tf)]
 
     def guess_time(self) -> float:
         """The t_f (s) of guesses: the earliest time (on 21 steps over ``tf_bounds`` for a moving
@@ -219,8 +215,8 @@ class ScenarioProblem(Problem):
         lo, hi = self.options.tf_bounds
         for t in np.linspace(lo, hi, 21) if self.scenario.task.moving else [None]:
             theta = self.fixed_base_ik(lo if t is None else t)[0]
-            need = float(self.bezier.tf_rule(self.bezier.control_points(
-                self.bezier.straight_line(theta, hi))))
+            bz = self.transcription.bezier
+            need = float(bz.tf_rule(bz.control_points(bz.straight_line(theta, hi))))
             if t is None:
                 return float(np.clip(need, lo, hi))
             if need <= t:
@@ -244,8 +240,9 @@ class ScenarioProblem(Problem):
         return theta.copy(), dict(info)
 
     def _fixed_base_ik(self, tf: float) -> tuple[np.ndarray, dict]:
-        theta = ca.SX.sym("theta", self.model.n)
-        e = self.model.expressions(theta, ca.SX.sym("rate", self.model.n))
+        model = self.transcription.model
+        theta = ca.SX.sym("theta", model.n)
+        e = model.expressions(theta, ca.SX.sym("rate", model.n))
         goals = self.goal_frames(tf)
         res = []
         for a, (pos, rot, _) in enumerate(goals):
@@ -258,7 +255,7 @@ class ScenarioProblem(Problem):
                             self.scenario.theta0, jac=lambda t: np.array(fun(t)[1]),
                             bounds=(self.robot.lower, self.robot.upper), xtol=1e-15,
                             ftol=1e-15, gtol=1e-15, max_nfev=1000)
-        pos, rot = (np.array(a) for a in self.model.ee_poses(sol.x))
+        pos, rot = (np.array(a) for a in self.transcription.model.ee_poses(sol.x))
         arms = {}
         for a, (arm, goal) in enumerate(zip(self.robot.arms, goals, strict=True)):
             e_o = 2 * math.asin(min(1.0, np.linalg.norm(rot[:, 3 * a:3 * a + 3] - goal[1])
@@ -273,9 +270,9 @@ class ScenarioProblem(Problem):
     def straight_guess(self, theta_f: np.ndarray, tf: float | None = None) -> np.ndarray:
         """x of the rest-to-rest straight line to ``theta_f`` (with t_f = ``tf``, default
         :meth:`guess_time`, when t_f is a variable)."""
-        if self.bezier.tf_mode == "variable" and tf is None:
+        if self.transcription.bezier.tf_mode == "variable" and tf is None:
             tf = self.guess_time()
-        return self.bezier.straight_line(theta_f, tf)
+        return self.transcription.bezier.straight_line(theta_f, tf)
 
     def default_guess(self) -> np.ndarray:
         """model §6: θ_f from the fixed-base IK of the goals at :meth:`guess_time`, interior

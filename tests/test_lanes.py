@@ -89,8 +89,8 @@ def test_a_kernel_without_a_lane_form_keeps_casadis_map():
 def test_every_scenarios_kernels_have_a_lane_form(name):
     """Else evaluate silently keeps CasADi's slower map."""
     p = problems.get(name, compiled=False)
-    assert lane_map(p.model.base_omega, 3) is not None
-    assert p.clearance is None or lane_map(p.clearance, 3) is not None
+    assert lane_map(p.transcription.model.base_omega, 3) is not None
+    assert p.transcription.clearance is None or lane_map(p.transcription.clearance, 3) is not None
 
 
 def test_lanes_header_builds_without_warnings_and_matches_libm(tmp_path):

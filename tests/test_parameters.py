@@ -56,7 +56,7 @@ def test_a_new_dasr7_task_builds_no_library(monkeypatch):
     task = {"name": "new_goal", "base_box": BASE_HALF, "position_tol": 3e-3, "d_safe": 0.04}
     new = problems.define(load("dasr7"), start, goal, **task)
     vm = problems.define(load("dasr7"), start, goal, **task, compiled=False)
-    assert new.parameters.values.shape == bundled.parameters.values.shape
+    assert new.transcription.parameters.values.shape == bundled.transcription.parameters.values.shape
     assert_same_code_new_numbers(bundled, new, vm, monkeypatch)
 
 
@@ -77,9 +77,9 @@ def test_the_planning_benchmark_states_new_numbers_of_the_same_structure(name):
 
     p = problems.get(name, compiled=False)
     q = problems.ScenarioProblem(new_task(p), compiled=False)
-    assert [(k, np.size(v)) for k, v in q.parameters.numbers.items()] == \
-        [(k, np.size(v)) for k, v in p.parameters.numbers.items()]
-    moved = [k for k in p.parameters.numbers
-             if not np.array_equal(p.parameters.numbers[k], q.parameters.numbers[k])]
+    assert [(k, np.size(v)) for k, v in q.transcription.parameters.numbers.items()] == \
+        [(k, np.size(v)) for k, v in p.transcription.parameters.numbers.items()]
+    mine, theirs = p.transcription.parameters.numbers, q.transcription.parameters.numbers
+    moved = [k for k in mine if not np.array_equal(mine[k], theirs[k])]
     assert {"theta0", "sample_offsets"} <= set(moved)
     assert {"goal_pos", "goal_rot"} <= set(moved) or "spin_rate" in moved

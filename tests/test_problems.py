@@ -48,8 +48,8 @@ def test_start_and_goal_are_valid_and_need_planning(name):
     goal = getattr(p.scenario.task, "theta_star", ik)
     for theta in (p.scenario.theta0, goal, ik):
         assert np.all(theta >= r.lower) and np.all(theta <= r.upper)
-        if p.clearance is not None:
-            assert np.array(p.clearance(theta)).min() >= p.options.d_safe
+        if p.transcription.clearance is not None:
+            assert np.array(p.transcription.clearance(theta)).min() >= p.options.d_safe
     naive = p.metrics(p.straight_guess(goal), torques=False)
     assert not naive["success"]
     assert naive["e_p"] > 10 * SUCCESS["position"]  # the floating base moved the hands away
@@ -80,11 +80,11 @@ def test_evaluate_agrees_with_metrics_and_rollout(name, rng):
             assert m[f"e_p_{arm.name}"] == pytest.approx(e_p, rel=1e-9, abs=1e-12)
         assert m["phi_f"] == pytest.approx(traj.attitude_angle()[-1], rel=1e-9, abs=1e-12)
         assert m["phi_max"] == pytest.approx(traj.attitude_angle().max(), rel=1e-9, abs=1e-12)
-        if p.clearance is not None:  # d_min at the check times, by coal
+        if p.transcription.clearance is not None:  # d_min at the check times, by coal
             geom = ref.capsule_geometry(p.robot, p.scenario.capsule_links, CAPSULE_RADIUS,
                                         (0.5, 0.5, 0.5))
             tau = np.linspace(0, 1, p.options.check_times)
-            thetas = p.bezier.sample(traj.control_points, traj.tf, tau)[0]
+            thetas = p.transcription.bezier.sample(traj.control_points, traj.tf, tau)[0]
             d_min = min(ref.capsule_clearances(p.robot, geom, th).min() for th in thetas)
             assert m["d_min"] == pytest.approx(d_min, abs=1e-9)
 

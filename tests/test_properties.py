@@ -92,7 +92,7 @@ def test_rollout_and_metrics_return_finite_values_or_raise_value_error(data):
         traj = None
     if traj is not None:
         k, n = len(traj.t), problem.robot.n_joints
-        assert k == len(problem.rollout_model.tau) == 4 * problem.options.steps + 1
+        assert k == len(problem.transcription.rollout_model.tau) == 4 * problem.options.steps + 1
         assert traj.theta.shape == traj.theta_dot.shape == traj.theta_ddot.shape == (k, n)
         assert traj.base_quat.shape == (k, 4) and traj.ee_pos.shape == (k, 1, 3)
         _finite(traj.t, traj.theta, traj.theta_dot, traj.theta_ddot, traj.base_quat,

@@ -56,7 +56,8 @@ def test_a_new_dasr7_task_builds_no_library(monkeypatch):
     task = {"name": "new_goal", "base_box": BASE_HALF, "position_tol": 3e-3, "d_safe": 0.04}
     new = problems.define(load("dasr7"), start, goal, **task)
     vm = problems.define(load("dasr7"), start, goal, **task, compiled=False)
-    assert new.transcription.parameters.values.shape == bundled.transcription.parameters.values.shape
+    shape = bundled.transcription.parameters.values.shape
+    assert new.transcription.parameters.values.shape == shape
     assert_same_code_new_numbers(bundled, new, vm, monkeypatch)
 
 

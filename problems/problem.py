@@ -114,11 +114,13 @@ class Problem:
         :attr:`has_jacobian`."""
         raise NotImplementedError(f"{self.name} has no exact Jacobian")
 
-    def check_batch(self, X: np.ndarray, field: str = "X",
-                    allow_empty: bool = False) -> np.ndarray:
-        """X as a float (m, n_var) array; ValueError naming ``field`` for a bad shape or value."""
+    def check_batch(self, X: np.ndarray, field: str = "X", allow_empty: bool = False,
+                    in_box: bool = False) -> np.ndarray:
+        """X as a float (m, n_var) array; ValueError naming ``field`` for a bad shape or value
+        or, with ``in_box``, a value outside [lower, upper]."""
         X = as_floats(X, field)
-        if X.ndim == 1:
+        one = X.ndim == 1  # a point: its entries are named field[i], not field[row, i]
+        if one:
             X = X[None, :]
         if X.ndim != 2 or X.shape[1] != self.n_var or (X.shape[0] == 0 and not allow_empty):
             minimum = 0 if allow_empty else 1
@@ -127,6 +129,13 @@ class Problem:
         if not np.all(np.isfinite(X)):
             bad = np.argwhere(~np.isfinite(X))[0]
             raise ValueError(f"{field} must be finite, got {X[tuple(bad)]!r} at {tuple(bad)}")
+        if in_box:
+            outside = (X < self.lower) | (X > self.upper)
+            if outside.any():
+                r, i = (int(k) for k in np.argwhere(outside)[0])
+                where = f"{field}[{i}]" if one else f"{field}[{r}, {i}]"
+                raise ValueError(f"{where} = {float(X[r, i])!r} is outside the box "
+                                 f"[{float(self.lower[i])!r}, {float(self.upper[i])!r}]")
         return X
 
     def check_point(self, x: np.ndarray, field: str = "x", in_box: bool = False) -> np.ndarray:
@@ -137,14 +146,7 @@ class Problem:
         if X.ndim == 2 and len(X) != 1:
             raise ValueError(f"{field} must be one point of shape ({self.n_var},), got {len(X)} "
                              f"rows (shape {X.shape})")
-        x = self.check_batch(X, field)[0]
-        if in_box:
-            outside = (x < self.lower) | (x > self.upper)
-            if outside.any():
-                i = int(np.argmax(outside))
-                raise ValueError(f"{field}[{i}] = {float(x[i])!r} is outside the box "
-                                 f"[{float(self.lower[i])!r}, {float(self.upper[i])!r}]")
-        return x
+        return self.check_batch(X.reshape(-1) if X.ndim == 2 else X, field, in_box=in_box)[0]
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r}, n_var={self.n_var}, n_con={self.n_con})"

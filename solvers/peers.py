@@ -74,9 +74,7 @@ class _Peer:
         start = time.perf_counter()
         seed = opt.seed(seed)
         if x0 is not None:
-            x0 = problem.check_batch(x0, "x0")
-            if np.any(x0 < problem.lower) or np.any(x0 > problem.upper):
-                raise ValueError("x0 has points outside the problem's box")
+            x0 = problem.check_batch(x0, "x0", in_box=True)
         count = [0]
 
         def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -567,7 +567,4 @@ def _initial_swarm(x0, problem: Problem, field: str) -> np.ndarray | None:
     """Starting points as rows, checked (shape, finite, in the box); None for none."""
     if x0 is None:
         return None
-    x0 = problem.check_batch(x0, field)
-    if np.any(x0 < problem.lower) or np.any(x0 > problem.upper):
-        raise ValueError(f"{field} has points outside the problem's box")
-    return x0
+    return problem.check_batch(x0, field, in_box=True)

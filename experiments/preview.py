@@ -31,8 +31,7 @@ def preview(problem: ScenarioProblem, path: str | Path) -> Path:
     data = {"base_pos": np.zeros((1, 3)), "base_quat": identity[None],
             "arm_points": ref.arm_points(robot, sc.theta0, identity, np.zeros(3))[None],
             "goal_pos": np.array([[g[0] for g in goals]])}
-    record = {"geometry": {"base_half": None if sc.base_box is None else list(sc.base_box),
-                           "capsule_links": list(sc.capsule_links)}}
+    record = {"geometry": runs.geometry(problem)}
     limits = figures.scene_limits(record, data)
     fig = plt.figure(figsize=(6, 6))
     ax = fig.add_subplot(projection="3d")

@@ -120,18 +120,7 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
             arrays.update({f"ipopt_history_{k}": np.asarray(v) for k, v in stage.history.items()})
             record["result"]["ipopt_status"] = stage.status
             record["result"]["kept"] = result.info["kept"]
-        record["geometry"] = {"pair_names": list(problem.pair_names),
-                              "d_safe": problem.options.d_safe,
-                              "check_times": problem.options.check_times,
-                              "phi_f_max": problem.options.phi_f_max,
-                              "reactionless": problem.scenario.reactionless,
-                              "capsule_radius": problem.scenario.capsule_radius,
-                              "base_half": (None if problem.scenario.base_box is None
-                                            else list(problem.scenario.base_box)),
-                              "capsule_links": list(problem.scenario.capsule_links),
-                              "arms": [a.name for a in problem.robot.arms],
-                              "objective": problem.scenario.objective,
-                              "formulation": problem.options.formulation}
+        record["geometry"] = geometry(problem)
         record["state"] = "done"
     except Exception:  # noqa: BLE001 (a failed run is recorded, the sweep goes on)
         record["state"] = "failed"
@@ -139,6 +128,18 @@ def execute(spec: RunSpec, experiment: str, threads: int | None = None) -> tuple
         arrays = {}
     record["finished"] = now()
     return _plain(record), arrays
+
+
+def geometry(problem) -> dict:
+    """What the figures draw and check a run against, besides its arrays: clearance pairs,
+    d_safe (m), check times, base box half extents (m), checked links, arms, objective."""
+    sc, o = problem.scenario, problem.options
+    return {"pair_names": list(problem.pair_names), "d_safe": o.d_safe,
+            "check_times": o.check_times, "phi_f_max": o.phi_f_max,
+            "reactionless": sc.reactionless, "capsule_radius": sc.capsule_radius,
+            "base_half": None if sc.base_box is None else list(sc.base_box),
+            "capsule_links": list(sc.capsule_links), "arms": [a.name for a in problem.robot.arms],
+            "objective": sc.objective, "formulation": o.formulation}
 
 
 def replay(problem, traj: Trajectory) -> dict[str, float]:

@@ -42,7 +42,8 @@ from experiments.bench_rollout import cpu_name
 from experiments.scenario_tables import from_table
 from problems.scenario import ScenarioProblem
 from problems.statement import Scenario
-from problems.tasks import StaticTargets, TumblingTarget
+from problems.target import Target
+from problems.tasks import StaticTargets
 from solvers import Hybrid, Ipopt
 from trajopt import codegen
 
@@ -68,8 +69,8 @@ def new_task(p: ScenarioProblem) -> Scenario:
     task = sc.task
     if isinstance(task, StaticTargets):
         task = StaticTargets(np.clip(task.theta_star + move, robot.lower, robot.upper))
-    elif isinstance(task, TumblingTarget):
-        task = dataclasses.replace(task, spin_rate=task.spin_rate * 1.25)
+    elif isinstance(task, Target):
+        task = dataclasses.replace(task, rate=tuple(1.25 * np.array(task.rate)))
     theta0 = np.clip(sc.theta0 - move / 2, robot.lower, robot.upper)
     return dataclasses.replace(sc, name=f"{sc.name}_new", theta0=theta0, task=task)
 

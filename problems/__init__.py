@@ -15,10 +15,11 @@ from problems.catalog import SCENARIOS
 from problems.define import define
 from problems.problem import NLP, FunctionProblem, Problem, from_functions
 from problems.scenario import ScenarioProblem
+from problems.target import Box, Target
 from problems.tasks import Pose
 
-__all__ = ["NLP", "FunctionProblem", "Pose", "Problem", "ScenarioProblem", "define",
-           "from_functions", "get", "names"]
+__all__ = ["NLP", "Box", "FunctionProblem", "Pose", "Problem", "ScenarioProblem", "Target",
+           "define", "from_functions", "get", "names"]
 
 
 def names() -> list[str]:

@@ -16,6 +16,7 @@ import numpy as np
 from problems.analysis import SUCCESS
 from problems.scenario import ScenarioProblem
 from problems.statement import CAPSULE_RADIUS, DEFAULT, statement
+from problems.target import Target
 from problems.tasks import Pose, PoseTargets
 from trajopt.robot import Robot
 
@@ -24,7 +25,7 @@ class UnreachableGoalWarning(UserWarning):
     """A goal Pose that the fixed-base inverse kinematics does not reach (see :func:`define`)."""
 
 
-def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose],
+def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose] | Target,
            objective: str = "phi_int", *, name: str | None = None, orientation: bool = True,
            reactionless: bool = False, capsule_radius: float = CAPSULE_RADIUS,
            capsule_links: Sequence[int] | object = DEFAULT,
@@ -37,7 +38,9 @@ def define(robot: Robot, theta0: np.ndarray, targets: np.ndarray | Sequence[Pose
         theta0: initial joint angles, rad, in the order of ``robot.joint_names``, within limits.
         targets: either θ*, a whole joint vector (rad): the goals are the end-effector poses
             that fixed-base forward kinematics gives at θ*; or one :class:`Pose` per arm in Σ_I
-            (in the order of ``robot.arms``).
+            (in the order of ``robot.arms``); or a tumbling :class:`~problems.target.Target` to
+            capture (its grasp frames met with their velocity at t_f, a variable within the
+            option ``tf_bounds``; its checked boxes kept d_safe away).
         objective: ``"phi_int"`` (minimise ∫δφ² dτ, rad²) or ``"tf"`` (minimise the execution
             time, s).
         name: a label for tables and file names (default: ``<robot name>_<objective>``).

@@ -23,6 +23,7 @@ from problems.options import Options, make_options
 from problems.problem import NLP, Problem
 from problems.robots import load
 from problems.statement import Scenario
+from problems.target import motion_vector
 from problems.transcription import BezierShooting
 from trajopt import codegen
 from trajopt.batch import BatchedFunction
@@ -165,6 +166,20 @@ class ScenarioProblem(Problem):
         if self.transcription.clearance is None:
             return None
         return np.array(self.transcription.clearance.map(len(theta))(np.asarray(theta).T))
+
+    def target_clearances(self, traj: Trajectory) -> np.ndarray | None:
+        """Clearance (m) of every checked capsule from every checked box of the target (rows,
+        in the order of ``transcription.obstacles.names``) at each sample of the motion
+        ``traj``: (rows, K), the approach corridor included; None without such boxes."""
+        obstacles = self.transcription.obstacles
+        if obstacles is None:
+            return None
+        model, k = self.transcription.model, len(traj.t)
+        r_g = np.array(model.system_com(traj.theta[0])).ravel()  # base at the origin at t = 0
+        motion = np.array(motion_vector(self.scenario.task.numbers(model))).ravel()
+        out = obstacles.kernel.map(k)(traj.theta.T, traj.base_quat.T, np.tile(r_g, (k, 1)).T,
+                                      traj.t[None, :], np.tile(motion, (k, 1)).T)
+        return np.array(out)
 
     def metrics(self, x: np.ndarray, torques: bool = True) -> dict:
         """The table's columns for x (SI units, rad) and ``success`` per model §4.

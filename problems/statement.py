@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from problems.robots import load
-from problems.tasks import Pose, PoseTargets, StaticTargets, TumblingTarget
+from problems.target import Target
+from problems.tasks import Pose, PoseTargets, StaticTargets
 from trajopt.robot import Robot
 
 CAPSULE_RADIUS = 0.07  # m, every link capsule of the bundled robots
@@ -41,14 +42,15 @@ class Scenario:
         base_box: half extents of the base box in Σ_b (centred at its origin), m; None skips the
             arm–base checks.
         reactionless: constrain Φ_f ≤ ``phi_f_max``.
-        end: Bézier end condition (``"rest"`` or ``"velocity"`` for capture).
+        end: Bézier end condition (``"rest"``, or ``"velocity"`` for a capture: the end
+            effectors move with the grasp frames at t_f).
         defaults: option defaults of this scenario (overridden by the user's options).
     """
 
     name: str
     robot: str | Robot
     theta0: np.ndarray
-    task: StaticTargets | PoseTargets | TumblingTarget
+    task: StaticTargets | PoseTargets | Target
     objective: str
     description: str
     orientation: bool = True
@@ -66,18 +68,25 @@ DEFAULT = object()  # "not given": the default depends on the robot
 
 
 def statement(name: str, robot: str | Robot, theta0: np.ndarray,
-              targets: np.ndarray | Sequence[Pose] | TumblingTarget, objective: str = "phi_int",
+              targets: np.ndarray | Sequence[Pose] | Target, objective: str = "phi_int",
               description: str = "", *, orientation: bool = True, reactionless: bool = False,
-              end: str = "rest", capsule_radius: float = CAPSULE_RADIUS,
+              end: str | object = DEFAULT, capsule_radius: float = CAPSULE_RADIUS,
               capsule_links: Sequence[int] | object = DEFAULT,
               base_box: Sequence[float] | None | object = DEFAULT,
               defaults: dict | None = None) -> Scenario:
     """A validated :class:`Scenario` (see :func:`define` for the fields).
 
     ``robot`` may be a bundled robot's name; then ``capsule_links`` defaults to links 3–7 and
-    ``base_box`` to DASR-7's 1 m cube, as in model §4.
+    ``base_box`` to DASR-7's 1 m cube, as in model §4. A :class:`~problems.target.Target` is a
+    capture: ``end`` defaults to ``"velocity"`` and the time mode to ``"variable"`` (the
+    grasp frames move with the clock).
     """
     r = _robot(robot)
+    capture = isinstance(targets, Target)
+    if end is DEFAULT:
+        end = "velocity" if capture else "rest"
+    if capture:
+        defaults = {"tf_mode": "variable", **(defaults or {})}
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
     theta0 = _joint_vector("theta0", theta0, r)
@@ -144,9 +153,14 @@ def _joint_vector(field: str, value, robot: Robot) -> np.ndarray:
     return theta
 
 
-def _task(targets, robot: Robot) -> StaticTargets | PoseTargets | TumblingTarget:
+def _task(targets, robot: Robot) -> StaticTargets | PoseTargets | Target:
     """The task of ``targets``: θ*, one Pose per arm, or a task object."""
-    if isinstance(targets, StaticTargets | PoseTargets | TumblingTarget):
+    if isinstance(targets, Target):
+        if len(targets.grasps) != len(robot.arms):
+            raise ValueError(f"target.grasps must hold one Pose per arm ({len(robot.arms)}: "
+                             f"{[a.name for a in robot.arms]}), got {len(targets.grasps)}")
+        return targets
+    if isinstance(targets, StaticTargets | PoseTargets):
         return targets
     if isinstance(targets, Pose):
         targets = [targets]

@@ -1,6 +1,7 @@
 """Tasks: the end-effector frames each arm must reach at t_f, in Σ_I (model §4).
 
-A task is a kind of goal (poses, or a tumbling target) and its numbers (:meth:`numbers`: named
+A task is a kind of goal (poses here, or a tumbling :class:`~problems.target.Target`) and its
+numbers (:meth:`numbers`: named
 float vectors). The compiled code takes the numbers as inputs and builds the frames from them
 with the class's ``frames_of``, which works on numbers and on CasADi symbols
 alike: a new goal of the same kind reuses the code, and a task tied to clock time (the tumbling
@@ -87,62 +88,3 @@ class PoseTargets:
         return pose_frames(self.numbers(model), model.n_arms, tf)
 
     frames_of = staticmethod(pose_frames)
-
-
-def rot_x(angle) -> ca.MX | ca.DM:
-    """Rotation about x by ``angle`` (rad); numbers or CasADi symbols."""
-    c, s = ca.cos(angle), ca.sin(angle)
-    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
-
-
-@dataclass(frozen=True)
-class TumblingTarget:
-    """A cube spinning about its own x axis, with one grasp frame per arm on its −x face.
-
-    Attributes:
-        center: CoM of the target in Σ_I, m (fixed: the target does not translate).
-        spin_rate: angular rate about the target's x axis, rad/s.
-        grasps: grasp-frame origins in the target frame, one per arm, m.
-        grasp_rot: grasp-frame orientation in the target frame (its z axis into the target).
-        half_size: half the cube's edge, m (for drawing).
-    """
-
-    center: tuple[float, float, float]
-    spin_rate: float
-    grasps: tuple[tuple[float, float, float], ...]
-    grasp_rot: tuple[tuple[float, ...], ...]
-    half_size: float
-
-    moving = True
-
-    def rotation(self, t) -> ca.MX | ca.DM:
-        """Target orientation at time t (s), target → Σ_I; the axes start along Σ_I."""
-        return rot_x(self.spin_rate * t)
-
-    def numbers(self, model: FreeFloatingModel) -> dict[str, np.ndarray]:
-        """``center`` (m), ``spin_rate`` (rad/s), ``grasps`` (3 per arm, m, target frame) and
-        ``grasp_rot`` (column-major)."""
-        if len(self.grasps) != model.n_arms:
-            raise ValueError(f"the target has {len(self.grasps)} grasp frames for "
-                             f"{model.n_arms} arms")
-        return {"center": np.array(self.center, dtype=float),
-                "spin_rate": np.array([self.spin_rate], dtype=float),
-                "grasps": np.array(self.grasps, dtype=float).ravel(),
-                "grasp_rot": np.array(self.grasp_rot, dtype=float).ravel(order="F")}
-
-    def frames(self, model: FreeFloatingModel, tf) -> list[Frame]:
-        """Each arm's grasp frame at time ``tf``: pose and the grasp point's linear velocity."""
-        return self.frames_of(self.numbers(model), model.n_arms, tf)
-
-    @staticmethod
-    def frames_of(numbers: dict, n_arms: int, tf) -> list[Frame]:
-        """The grasp frames at time ``tf`` from :meth:`numbers` (numbers or CasADi symbols)."""
-        v = {k: ca.DM(x) if isinstance(x, np.ndarray) else x for k, x in numbers.items()}
-        rot = rot_x(v["spin_rate"] * tf)
-        spin = ca.vertcat(v["spin_rate"], 0.0, 0.0)
-        out = []
-        for a in range(n_arms):
-            arm = rot @ v["grasps"][3 * a:3 * a + 3]
-            out.append(Frame(v["center"] + arm, rot @ ca.reshape(v["grasp_rot"], 3, 3),
-                             ca.cross(spin, arm)))
-        return out

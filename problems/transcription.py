@@ -14,6 +14,8 @@ Constraint rows (G ≤ 0, dimensionless), in order:
   (the angle form of ``e_o ≤ tol_o``), for a moving goal ``‖Δv‖²/tol_v² − 1``, and for a
   reactionless task ``Φ_f/Φ_f,max − 1``;
 * capsule clearances: ``(d_safe − d)/0.05 m`` per checked pair and check time;
+* with a target's checked boxes, the same of each checked capsule and box at every rollout
+  sample, but for the approach corridor (:mod:`problems.obstacles`);
 * the Bézier convex-hull limit conditions (:meth:`BezierJoints.hull_conditions`).
 """
 
@@ -23,11 +25,13 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
+from problems.obstacles import TargetClearances
 from problems.options import Options
 from problems.parameters import Parameters, task_numbers
 from problems.problem import NLP
 from problems.statement import Scenario
-from trajopt.bezier import BezierJoints, CurveNumbers, derivative_basis
+from problems.target import Target, motion_vector
+from trajopt.bezier import BezierJoints, CurveNumbers, bernstein, derivative_basis
 from trajopt.distance import capsule_pairs, segment_box, segment_segment
 from trajopt.files import identifier
 from trajopt.kinematics import FreeFloatingModel
@@ -74,6 +78,8 @@ class CapsuleClearances:
                 for a, arm in enumerate(robot.arms)]
         used = sorted({(a, k + d) for a in range(len(ends)) for k in links for d in (-1, 0)})
         index = {point: i for i, point in enumerate(used)}
+        self.index = index  # (arm, end point k: joint k+1, or the end effector) → column
+        self.links, self.radius = tuple(links), radius
         self.n_points = len(used)
         self.points = ca.Function("link_points", [theta],
                                   [ca.cse(ca.horzcat(*[ends[a][k] for a, k in used]))])
@@ -148,6 +154,7 @@ class BezierShooting:
         self.rollout_model = Rollout(self.model, opts.degree, opts.steps, opts.threads)
         numbers = task_numbers(scenario, self.model, opts)
         self.clearance = self._clearance_kernel()
+        self.obstacles = self._target_clearances()
         self.samples = self._samples()
         numbers.update(self._derived_numbers(numbers))
         self.parameters = Parameters(numbers)
@@ -215,6 +222,30 @@ class BezierShooting:
             return None
         return self.capsules.kernel()
 
+    def _target_clearances(self) -> TargetClearances | None:
+        """The clearances from a target's checked boxes (:mod:`problems.obstacles`); None
+        without such boxes."""
+        task = self.scenario.task
+        if not isinstance(task, Target) or not task.obstacles:
+            return None
+        if self.capsules is None:
+            raise ValueError("a target with checked boxes needs checked capsule links "
+                             "(capsule_links is empty)")
+        return TargetClearances(self.model, self.capsules, task,
+                                [arm.name for arm in self.robot.arms])
+
+    def target_clearance(self, p: ca.MX, quat: ca.MX, r_g: ca.MX, tf: ca.MX,
+                         mapped: Mapper = plain_map) -> ca.MX:
+        """Clearances (m) from the target's boxes, rows × every rollout sample
+        (:attr:`~problems.obstacles.TargetClearances.names`), for control points ``p`` and the
+        rollout's ``quat`` (4 × K)."""
+        tau = self.rollout_model.tau
+        k = len(tau)
+        theta = ca.mtimes(p, ca.DM(bernstein(self.options.degree, tau)))
+        motion = motion_vector(self.parameters.symbols)
+        return mapped(self.obstacles.kernel, k)(theta, quat, ca.repmat(r_g, 1, k),
+                                                 tf * ca.DM(tau).T, ca.repmat(motion, 1, k))
+
     def expressions(self, x: ca.MX, tf: ca.MX, mapped: Mapper = plain_map,
                     pairwise: bool = False) -> tuple[ca.MX, ca.MX, ca.MX]:
         """F (the formulation's cost), G (task rows, then clearances; no hull rows) and the
@@ -273,6 +304,11 @@ class BezierShooting:
             clear = ca.horzcat(num["start_clearance"], later)
             terms["d_min"] = ca.mmin(clear)
             collision.append(ca.vec((num["d_safe"] - clear) / CLEARANCE_SCALE))
+        if self.obstacles is not None:
+            near = self.target_clearance(p, att["quat"], att["r_g"], tf, mapped)
+            kept = ca.vec(near)[self.obstacles.kept(self.rollout_model.tau)]
+            terms["d_target"] = ca.mmin(kept)
+            collision.append((num["d_safe"] - kept) / CLEARANCE_SCALE)
         nodes, weights = leggauss(opts.degree)
         acc = ca.mtimes(p, ca.DM(derivative_basis(opts.degree, (nodes + 1) / 2, 2)))
         terms["effort"] = ca.mtimes(ca.sum1(acc**2), ca.DM(weights / 2)) / tf**3

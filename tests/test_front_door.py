@@ -20,7 +20,7 @@ def test_every_public_name_is_the_object_of_its_home():
         robot: ["Robot", "Arm"], mount: ["Base", "Mount", "mount_arms"],
         problems.robots: ["load", ("robot_names", "names")],
         problems: ["get", "names", "define", "Pose", "from_functions", "Problem",
-                   "ScenarioProblem", "NLP"],
+                   "ScenarioProblem", "NLP", "Target", "Box"],
         solvers: ["ConstrainedPSO", "Ipopt", "Hybrid", "Result", "Solver",
                   ("make_solver", "make")]}
     listed = []

@@ -83,4 +83,4 @@ def test_the_planning_benchmark_states_new_numbers_of_the_same_structure(name):
     mine, theirs = p.transcription.parameters.numbers, q.transcription.parameters.numbers
     moved = [k for k in mine if not np.array_equal(mine[k], theirs[k])]
     assert {"theta0", "sample_offsets"} <= set(moved)
-    assert {"goal_pos", "goal_rot"} <= set(moved) or "spin_rate" in moved
+    assert {"goal_pos", "goal_rot"} <= set(moved) or "target_precession" in moved

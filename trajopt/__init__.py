@@ -33,7 +33,7 @@ _HOMES = {
     # problems
     "get": "problems", "names": "problems", "define": "problems", "Pose": "problems",
     "from_functions": "problems", "Problem": "problems", "ScenarioProblem": "problems",
-    "NLP": "problems",
+    "NLP": "problems", "Target": "problems", "Box": "problems",
     # solvers
     "ConstrainedPSO": "solvers", "Ipopt": "solvers", "Hybrid": "solvers", "Result": "solvers",
     "Solver": "solvers", "make_solver": "solvers",

@@ -91,6 +91,8 @@ def test_every_scenarios_kernels_have_a_lane_form(name):
     p = problems.get(name, compiled=False)
     assert lane_map(p.transcription.model.base_omega, 3) is not None
     assert p.transcription.clearance is None or lane_map(p.transcription.clearance, 3) is not None
+    obstacles = p.transcription.obstacles
+    assert obstacles is None or lane_map(obstacles.kernel, 3) is not None
 
 
 def test_lanes_header_builds_without_warnings_and_matches_libm(tmp_path):

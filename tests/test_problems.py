@@ -16,8 +16,8 @@ from problems.analysis import SUCCESS
 from problems.statement import CAPSULE_RADIUS
 from trajopt import pinocchio_reference as ref
 
-NAMES = ["dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach",
-         "planar_reach"]
+NAMES = ["dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture",
+         "dual_arm_capture_tumbling", "single_arm_reach", "planar_reach"]
 
 
 @functools.cache

@@ -30,6 +30,7 @@ from trajopt.trajectory import Trajectory  # noqa: E402
 
 FRAMES = 41  # animation frames, evenly spaced in time
 ARM_COLOURS = ("tab:blue", "tab:orange")
+TARGET_COLOUR = "tab:purple"  # the target's checked boxes and clearances
 NAMES = ("convergence", "joint_angles", "joint_rates", "base_attitude", "ee_paths", "snapshots",
          "distances", "torques")
 
@@ -306,13 +307,23 @@ def _snapshots(record: dict, data: dict):
 
 
 def _distances(record: dict, data: dict):
-    if "clearances" not in data:
+    if "clearances" not in data and "target_clearances" not in data:
         return None
     names = record["geometry"]["pair_names"]
-    clear = data["clearances"]
-    base = np.array([n.endswith("-base") for n in names])
+    clear = data.get("clearances", np.zeros((0, len(data["t"]))))
+    base = np.array([n.endswith("-base") for n in names], dtype=bool)
     fig, ax = plt.subplots(figsize=(8, 4))
     checks = np.linspace(0.0, data["t"][-1], record["geometry"]["check_times"])
+    lowest = [clear.min()] if clear.size else []
+    if "target_clearances" in data:
+        target = record["geometry"]["target"]
+        near = data["target_clearances"]
+        lowest.append(near.min())
+        ax.plot(data["t"], near.min(axis=0), color=TARGET_COLOUR,
+                label="min arm–target distance (every sample)")
+        start = (1 - target["corridor"]) * data["t"][-1]
+        ax.axvspan(start, data["t"][-1], color=TARGET_COLOUR, alpha=0.12,
+                   label=f"approach corridor (last {target['corridor_links']} link(s) free)")
     for rows, label in ((~base, "arm–arm"), (base, "arm–base")):
         if rows.any():
             nearest = clear[rows].min(axis=0)
@@ -323,7 +334,7 @@ def _distances(record: dict, data: dict):
     ax.axhline(d_safe, color="r", ls="--", label=f"d_safe = {d_safe:g} m")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("capsule surface distance (m)")
-    ax.set_ylim(bottom=min(0.0, clear.min()))
+    ax.set_ylim(bottom=min(0.0, *lowest))
     ax.legend(fontsize=8)
     return fig
 
@@ -335,20 +346,33 @@ def _torques(record: dict, data: dict):
 # -- 3D drawing -------------------------------------------------------------------------------
 
 
-def _box_faces(center: np.ndarray, quat: np.ndarray, half: np.ndarray) -> list[np.ndarray]:
+def _box_faces(center: np.ndarray, rot: np.ndarray, half: np.ndarray) -> list[np.ndarray]:
+    """The six faces (4 corners each, Σ_I) of a box with centre ``center``, axes ``rot`` (box →
+    Σ_I) and half extents ``half``."""
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    world = center + Rotation.from_quat(quat, scalar_first=True).apply(corners * half)
+    world = center + (corners * half) @ np.asarray(rot).T
     faces = [(0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)]
     return [world[list(f)] for f in faces]
 
 
+def _target_boxes(record: dict, data: dict, k: int) -> list[tuple[dict, list[np.ndarray]]]:
+    """Each box of the run's target (if any) with its faces at sample ``k``, Σ_I."""
+    target = record["geometry"].get("target")
+    if not target or "target_pos" not in data:
+        return []
+    rot, pos = data["target_rot"][k], data["target_pos"][k]
+    return [(b, _box_faces(pos + rot @ np.array(b["center"]), rot @ np.array(b["rotation"]),
+                           np.array(b["half"]))) for b in target["boxes"]]
+
+
 def draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> None:
-    """The base box, the arms' links (checked capsules thick) and the goals at sample ``k`` of
-    a run's arrays ``data``, with the run record's ``geometry``, on the 3D axes ``ax``."""
+    """The base box, the arms' links (checked capsules thick), the goals and the target's boxes
+    (checked ones purple) at sample ``k`` of a run's arrays ``data``, with the run record's
+    ``geometry``, on the 3D axes ``ax``."""
     g = record["geometry"]
     if g["base_half"] is not None:
-        box = Poly3DCollection(_box_faces(data["base_pos"][k], data["base_quat"][k],
-                                          np.array(g["base_half"])),
+        rot = Rotation.from_quat(data["base_quat"][k], scalar_first=True).as_matrix()
+        box = Poly3DCollection(_box_faces(data["base_pos"][k], rot, np.array(g["base_half"])),
                                facecolor="lightgrey", edgecolor="k", alpha=0.35, lw=0.6)
         ax.add_collection3d(box)
     checked = set(g["capsule_links"])
@@ -360,6 +384,10 @@ def draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> None
                     solid_capstyle="round")
         ax.scatter(*points[:-1].T, color="k", s=6)
         ax.scatter(*data["goal_pos"][k, a], color=c, marker="*", s=90, edgecolor="k")
+    for box, faces in _target_boxes(record, data, k):  # checked boxes coloured, others grey
+        ax.add_collection3d(Poly3DCollection(
+            faces, facecolor=TARGET_COLOUR if box["checked"] else "silver", edgecolor="k",
+            alpha=0.3, lw=0.5))
     ax.set_xlim(limits[0])
     ax.set_ylim(limits[1])
     ax.set_zlim(limits[2])
@@ -368,10 +396,13 @@ def draw_robot(ax, record: dict, data: dict, k: int, limits: np.ndarray) -> None
 
 
 def scene_limits(record: dict, data: dict) -> np.ndarray:
-    """Axis limits (3, 2) that hold the base, the arms and the goals at every sample, m."""
+    """Axis limits (3, 2) that hold the base, the arms, the goals and the target at every
+    sample, m."""
     half = np.array(record["geometry"]["base_half"] or (0.0, 0.0, 0.0))
+    boxes = [np.concatenate(faces) for k in range(len(data["t"]))
+             for _, faces in _target_boxes(record, data, k)]
     points = np.concatenate([data["arm_points"].reshape(-1, 3), data["goal_pos"].reshape(-1, 3),
-                             data["base_pos"] + half, data["base_pos"] - half])
+                             data["base_pos"] + half, data["base_pos"] - half, *boxes])
     lo, hi = points.min(axis=0) - 0.2, points.max(axis=0) + 0.2
     return np.stack([lo, hi], axis=1)
 

@@ -15,6 +15,7 @@ import numpy as np  # noqa: E402
 
 from experiments import config, figures, runs  # noqa: E402
 from problems.scenario import ScenarioProblem  # noqa: E402
+from problems.target import Target  # noqa: E402
 from trajopt import pinocchio_reference as ref  # noqa: E402
 
 AXIS = 0.15  # m, length of a goal frame's drawn axes
@@ -22,15 +23,19 @@ AXIS = 0.15  # m, length of a goal frame's drawn axes
 
 def preview(problem: ScenarioProblem, path: str | Path) -> Path:
     """Draw ``problem``'s robot at θ₀ (base at the origin of Σ_I), its base box and checked
-    capsules, and each arm's goal at t_f of the default guess (a star and its x, y, z axes in
-    red, green, blue) into ``path`` (PNG or PDF); returns the path."""
+    capsules, a target's boxes, and each arm's goal at t_f of the default guess (a star and
+    its x, y, z axes in red, green, blue) into ``path`` (PNG or PDF); returns the path."""
     path = Path(path)
     sc, robot = problem.scenario, problem.robot
-    goals = problem.goal_frames(problem.guess_time())
+    tf = problem.guess_time()
+    goals = problem.goal_frames(tf)
     identity = np.array([1.0, 0.0, 0.0, 0.0])
-    data = {"base_pos": np.zeros((1, 3)), "base_quat": identity[None],
+    data = {"t": np.array([tf]), "base_pos": np.zeros((1, 3)), "base_quat": identity[None],
             "arm_points": ref.arm_points(robot, sc.theta0, identity, np.zeros(3))[None],
             "goal_pos": np.array([[g[0] for g in goals]])}
+    if isinstance(sc.task, Target):  # drawn where it is at that t_f
+        rot, pos = sc.task.pose(tf)
+        data["target_rot"], data["target_pos"] = rot[None], pos[None]
     record = {"geometry": runs.geometry(problem)}
     limits = figures.scene_limits(record, data)
     fig = plt.figure(figsize=(6, 6))

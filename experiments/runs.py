@@ -33,6 +33,7 @@ import solvers
 from experiments.config import RunSpec, run_id
 from experiments.scenario_tables import from_table
 from problems.analysis import Analysis
+from problems.target import Target
 from trajopt import blas, cpu
 from trajopt import pinocchio_reference as ref
 from trajopt.codegen import CASADI_LOCK
@@ -139,7 +140,22 @@ def geometry(problem) -> dict:
             "reactionless": sc.reactionless, "capsule_radius": sc.capsule_radius,
             "base_half": None if sc.base_box is None else list(sc.base_box),
             "capsule_links": list(sc.capsule_links), "arms": [a.name for a in problem.robot.arms],
-            "objective": sc.objective, "formulation": o.formulation}
+            "objective": sc.objective, "formulation": o.formulation,
+            "target": target_geometry(problem)}
+
+
+def target_geometry(problem) -> dict | None:
+    """A target's boxes (Σ_T), its clearance rows and its approach corridor; None without a
+    target."""
+    task = problem.scenario.task
+    if not isinstance(task, Target):
+        return None
+    obstacles = problem.transcription.obstacles
+    return {"boxes": [{"half": list(b.half), "center": list(b.center),
+                       "rotation": [list(r) for r in b.rotation], "name": b.name,
+                       "checked": b.checked} for b in task.boxes],
+            "rows": [] if obstacles is None else list(obstacles.names),
+            "corridor": task.corridor, "corridor_links": task.corridor_links}
 
 
 def replay(problem, traj: Trajectory) -> dict[str, float]:
@@ -185,6 +201,13 @@ def measure(problem, analysis: Analysis) -> dict[str, np.ndarray]:
                                   zip(traj.theta, traj.base_quat, traj.base_pos, strict=True)])
     out["goal_pos"] = np.array([[g[0] for g in problem.goal_frames(t)] for t in traj.t])
     out["goal_rot"] = np.array([g[1] for g in problem.goal_frames(traj.tf)])
+    if isinstance(problem.scenario.task, Target):
+        poses = [problem.scenario.task.pose(t) for t in traj.t]
+        out["target_rot"] = np.array([rot for rot, _ in poses])
+        out["target_pos"] = np.array([pos for _, pos in poses])
+        near = problem.target_clearances(traj)
+        if near is not None:
+            out["target_clearances"] = near
     out["joint_lower"], out["joint_upper"] = robot.lower, robot.upper
     out["vel_limit"], out["acc_limit"] = robot.vel_limit, robot.acc_limit
     return out

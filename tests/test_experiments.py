@@ -117,7 +117,8 @@ def test_missing_config_file_exits_nonzero_from_the_command_line(tmp_path):
 
 def test_bundled_configs_load_with_the_scenarios_of_the_paper():
     quick, paper = config.load("paper-quick"), config.load("paper")
-    expected = {"dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach"}
+    expected = {"dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture",
+                "dual_arm_capture_tumbling", "single_arm_reach"}
     for experiment in (quick, paper):
         assert {r.scenario for r in experiment.runs} == expected
         assert {r.solver_type for r in experiment.runs} == {"ConstrainedPSO", "Ipopt", "Hybrid"}

@@ -19,6 +19,7 @@ from trajopt.pose import Pose
 
 GRASPS = (Pose((-0.4, 0.3, 0.0), GRASP_ROT), Pose((-0.4, -0.3, 0.0), GRASP_ROT))
 HORIZON = 120.0  # s, the capture's largest t_f
+ROCKET_BODY_THETA0 = problems.get("dual_arm_capture_tumbling").scenario.theta0
 
 
 def euler_reference(target: Target, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -221,3 +222,42 @@ def test_the_tumbling_capture_plans_clear_of_the_target(solver):
     assert mine[~freed].min() >= p.options.d_safe - 1e-6
     check = replay(p, traj)
     assert check["kinematic_ee_pos_m"] <= 1e-6 and check["kinematic_attitude_rad"] <= 1e-6
+
+
+def toml_value(value) -> str:
+    """A TOML value of numbers, strings, lists and tables."""
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(v)}" for k, v in value.items()) + " }"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return repr(float(value)) if not isinstance(value, int) else str(value)
+
+
+@pytest.mark.slow
+def test_a_target_of_ones_own_plans_from_a_config_end_to_end(tmp_path):
+    """``trajopt run`` on a config whose target table is a user's: a slower spin, a new drift
+    (numbers only: the compiled code is the bundled scenario's)."""
+    import csv
+    import subprocess
+    import sys
+
+    target = {**CONFIG_TARGET, "rate": list(np.radians([1.5, 0.0, 0.3])),
+              "velocity": [-0.001, -0.001, 0.0]}
+    lines = ['name = "own_capture"', "seeds = 1", "[scenarios.own_capture]", 'robot = "dasr7"',
+             f"theta0 = {toml_value(list(ROCKET_BODY_THETA0))}", "base_box = [0.5, 0.5, 0.5]",
+             "tf_bounds = [20.0, 120.0]", "[scenarios.own_capture.target]",
+             *[f"{k} = {toml_value(v)}" for k, v in target.items()],
+             "[solvers.IPOPT]", 'type = "Ipopt"', "seeds = [0]", "max_iterations = 1000"]
+    path = tmp_path / "own_capture.toml"
+    path.write_text("\n".join(lines) + "\n")
+    done = subprocess.run([sys.executable, "-m", "experiments.cli", "run", str(path), "--out",
+                           str(tmp_path / "out"), "--quiet", "--jobs", "1"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    run_dir = tmp_path / "out" / "own_capture"
+    with open(run_dir / "tables" / "summary.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert (row["successes"], row["runs"]) == ("1", "1"), row
+    assert (run_dir / "figures" / "own_capture__IPOPT__seed0" / "motion.gif").stat().st_size > 0

@@ -147,6 +147,10 @@ def test_a_config_target_is_the_python_one():
     table = {"robot": "dasr7", "theta0": list(bundled.scenario.theta0), "target": CONFIG_TARGET,
              "base_box": [0.5, 0.5, 0.5], "tf_bounds": [20.0, 120.0]}
     mine = from_table("my_capture", table)
+    from_python = problems.define(load("dasr7"), bundled.scenario.theta0, ROCKET_BODY,
+                                  base_box=(0.5, 0.5, 0.5), tf_bounds=(20.0, 120.0))
+    assert np.array_equal(from_python.transcription.parameters.values,
+                          bundled.transcription.parameters.values)
     assert mine.scenario.end == "velocity" and mine.options.tf_mode == "variable"
     # the same numbers as inputs of the same code
     assert np.array_equal(mine.transcription.parameters.values,

@@ -1,6 +1,9 @@
 """Write tests/data/evaluate_reference.npz: F and G of every bundled scenario (and planar_reach
 with a fixed base) at seeded points, so that refactors of the problem code can be checked to
-change no number (tests/test_refactor.py). Run: python tests/data/make_evaluate_reference.py"""
+change no number (tests/test_refactor.py). Run: python tests/data/make_evaluate_reference.py
+
+Cases already stored are kept as they are (a new scenario adds its own); delete the file to
+write every case again."""
 
 from __future__ import annotations
 
@@ -20,14 +23,16 @@ def points(p, seed: int = 7) -> np.ndarray:
 
 
 def main() -> None:
-    out = {}
+    path = Path(__file__).with_name("evaluate_reference.npz")
+    out = dict(np.load(path)) if path.exists() else {}
     for name, options in CASES:
+        key = name + "".join(f"__{k}={v}" for k, v in options.items())
+        if f"{key}__X" in out:
+            continue
         p = problems.get(name, compiled=False, **options)
         X = points(p)
         F, G = p.evaluate(X)
-        key = name + "".join(f"__{k}={v}" for k, v in options.items())
         out[f"{key}__X"], out[f"{key}__F"], out[f"{key}__G"] = X, F, G
-    path = Path(__file__).with_name("evaluate_reference.npz")
     np.savez_compressed(path, **out)
     print(f"wrote {path}")
 

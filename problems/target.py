@@ -88,7 +88,7 @@ class Box:
         return bool(np.all(np.abs(local) < np.array(self.half) - 1e-6))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # its grasps hold arrays: compare numbers(), not objects
 class Target:
     """A torque-free tumbling target with one grasp frame per arm (see the module's text).
 
@@ -129,6 +129,7 @@ class Target:
         put(self, "velocity", tuple(_vector("target.velocity", self.velocity, "m/s")))
         put(self, "rotation", tuple(map(tuple, _rotation("target.rotation", self.rotation))))
         put(self, "_inertia", _inertia(self.inertia))
+        put(self, "inertia", tuple(map(tuple, self._inertia)))
         boxes = (self.boxes,) if isinstance(self.boxes, Box) else tuple(self.boxes)
         if not all(isinstance(b, Box) for b in boxes):
             raise ValueError(f"target.boxes must be Box objects, got {self.boxes!r}")

@@ -59,13 +59,13 @@ class TargetClearances:
                     self.names.append(f"{name}{k}-{box.name}")
         self.kernel = ca.Function("target_clearance", [theta, quat, r_g, t, motion],
                                   [ca.cse(ca.vertcat(*out))])
-        self.n_boxes = len(boxes)
+        self.n_boxes, self.links = len(boxes), capsules.links
 
     def kept(self, tau: np.ndarray) -> np.ndarray:
         """Flat indices (column-major, as ``ca.vec`` of rows × samples) of the rows kept at the
         samples τ: all but the corridor's."""
-        last = sorted(self.kernel_links())[-self.target.corridor_links:] \
-            if self.target.corridor_links else []
+        freed = self.target.corridor_links
+        last = sorted(self.links)[-freed:] if freed else []
         keep = []
         rows = len(self.names)
         for j, s in enumerate(tau):
@@ -74,7 +74,3 @@ class TargetClearances:
                     continue
                 keep.extend(j * rows + c * self.n_boxes + b for b in range(self.n_boxes))
         return np.array(keep, dtype=int)
-
-    def kernel_links(self) -> set[int]:
-        """The checked link numbers."""
-        return {k for _, k in self.capsules}

@@ -136,6 +136,8 @@ class BezierShooting:
         parameters: the task's numbers (:class:`~problems.parameters.Parameters`); p below.
         clearance: θ → clearances (m) of the checked pairs (:attr:`pair_names`); None without.
         capsules: the :class:`CapsuleClearances` behind it (None without checks).
+        obstacles: the clearances from a target's checked boxes
+            (:class:`~problems.obstacles.TargetClearances`; None without them).
         samples: (τ, order) of the curve samples the expressions take.
         function: (x, t_f, p) → F, G (task and clearance rows), terms.
         evaluator: (x, p) → F, G (with the hull rows), terms, t_f by the time mode: what

@@ -15,7 +15,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from problems.target import Target, motion_numbers, pose_of
+from problems.target import MOTION_SIZE, Target, motion_numbers, pose_of
 from trajopt.distance import segment_box
 from trajopt.kinematics import FreeFloatingModel
 from trajopt.spatial import quat_to_rotation
@@ -41,7 +41,7 @@ class TargetClearances:
         boxes = target.obstacles
         theta = ca.SX.sym("theta", model.n)
         quat, r_g, t = ca.SX.sym("q", 4), ca.SX.sym("r_g", 3), ca.SX.sym("t")
-        motion = ca.SX.sym("motion", 21)
+        motion = ca.SX.sym("motion", MOTION_SIZE)
         rot_b = quat_to_rotation(quat)
         r_b = r_g - rot_b @ model.system_com(theta)
         rot_t, pos_t = pose_of(motion_numbers(motion), t)

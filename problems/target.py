@@ -29,7 +29,9 @@ from trajopt.pose import Pose
 
 AXISYMMETRY_TOL = 1e-9  # relative difference of two principal moments taken as equal
 SMALL_ANGLE_SQ = 1e-8  # rad², below which exp([φ]×) uses its series (error < 1e-25)
-MOTION_NUMBERS = ("target_pos", "target_vel", "target_rot", "target_precession", "target_spin")
+MOTION_NUMBERS = {"target_pos": 3, "target_vel": 3, "target_rot": 9, "target_precession": 3,
+                  "target_spin": 3}  # name → size, in the order of the compiled kernels' input
+MOTION_SIZE = sum(MOTION_NUMBERS.values())
 
 
 def _vector(field_name: str, value, unit: str) -> np.ndarray:
@@ -264,15 +266,15 @@ def pose_of(numbers: dict, t) -> tuple:
 
 
 def motion_vector(numbers: dict):
-    """The motion's numbers end to end (21), in the order of :data:`MOTION_NUMBERS`."""
+    """The motion's numbers end to end (:data:`MOTION_SIZE`), in the order of
+    :data:`MOTION_NUMBERS`."""
     return ca.vertcat(*[_symbols(numbers)[k] for k in MOTION_NUMBERS])
 
 
 def motion_numbers(vector) -> dict:
     """The inverse of :func:`motion_vector`: name → slice of ``vector``."""
-    sizes = (3, 3, 9, 3, 3)
     out, at = {}, 0
-    for name, size in zip(MOTION_NUMBERS, sizes, strict=True):
+    for name, size in MOTION_NUMBERS.items():
         out[name] = vector[at:at + size]
         at += size
     return out

@@ -36,6 +36,10 @@ class NLP:
     n_var: int  # size of the problem's x
     p: ca.MX = dataclass_field(default_factory=lambda: ca.MX.sym("p", 0))
     p_value: np.ndarray = dataclass_field(default_factory=lambda: np.zeros(0))
+    derivatives: dict[str, ca.Function] | None = None
+    """Exact ``grad_f``, ``jac_g`` and ``hess_lag`` with the signatures of IPOPT's nlpsol,
+    cheaper than CasADi's differentiation of f and g (:mod:`problems.derivatives`); None:
+    CasADi's."""
 
     def to_z(self, x: np.ndarray, tf: float | None) -> np.ndarray:
         """NLP variables for a problem point x executed in tf seconds."""

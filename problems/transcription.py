@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
+from problems.derivatives import Lift, Lifted, blocks, derivatives
 from problems.obstacles import TargetClearances
 from problems.options import Options
 from problems.parameters import Parameters, task_numbers
@@ -109,6 +110,54 @@ class CapsuleClearances:
         out = [self.pair(*[points[:, i] for i in ends]) for ends in self.pairs]
         out += [self.box(*[points[:, i] for i in ends]) for ends in self.boxed]
         return ca.Function("clearance", [theta], [ca.cse(ca.vertcat(*out))])  # shared terms once
+
+    def derivatives(self) -> tuple[ca.Function, ca.Function, int]:
+        """The derivatives of :meth:`kernel` through its pieces, as
+        :func:`~problems.derivatives.kernel_derivatives` gives them (θ → (clearances, their
+        Jacobian); (θ, a) → ∇²_θ aᵀ clearances; n): the end points' Jacobian and weighted
+        Hessian, and each pair's 12 × 12 (or segment–box 6 × 6) Hessian, chained (a fraction of
+        the code of the whole kernel's Hessian)."""
+        theta, n = self.points.sx_in(0), self.points.size1_in(0)
+        points = ca.vec(self.points(theta))
+        mu = ca.SX.sym("mu", points.numel())
+        point_jac = ca.Function("link_points_jac", [theta],
+                                [points, ca.jacobian(points, theta)])
+        point_hess = ca.Function("link_points_hess", [theta, mu],
+                                 [ca.hessian(ca.dot(mu, points), theta)[0]])
+        t, a = ca.MX.sym("theta", n), ca.MX.sym("a", len(self.pair_names))
+        values, grads, hess_points = [], [], []
+        p_val, p_jac = point_jac(t)
+        first = 0
+        for kernel, ends in ((self.pair, self.pairs), (self.box, self.boxed)):
+            if not ends:
+                continue
+            k = kernel.n_in()
+            select = ca.DM(ca.Sparsity.triplet(
+                3 * k * len(ends), points.numel(),
+                [3 * (k * j + i) + r for j in range(len(ends)) for i in range(k)
+                 for r in range(3)],
+                [3 * e[i] + r for e in ends for i in range(k) for r in range(3)]), 1.0)
+            v = ca.SX.sym("v", 3 * k)
+            args = ca.vertsplit(v, 3)
+            c = kernel(*args)
+            d = ca.Function(f"{kernel.name()}_jac", [v], [c, ca.jacobian(c, v)])
+            w = ca.SX.sym("w")
+            h = ca.Function(f"{kernel.name()}_hess", [v, w], [ca.hessian(w * c, v)[0]])
+            stacked = ca.reshape(ca.mtimes(select, p_val), 3 * k, len(ends))
+            c_val, c_grad = d.map(len(ends))(stacked)
+            weights = a[first:first + len(ends)]
+            first += len(ends)
+            values.append(c_val.T)
+            grads.append(ca.mtimes(blocks(c_grad, len(ends)), select))
+            weighted = h.map(len(ends))(stacked, weights.T)
+            hess_points.append(ca.mtimes([select.T, blocks(weighted, len(ends)), select]))
+        grad = ca.vertcat(*grads)  # ∂ clearances / ∂ points
+        mu_val = ca.mtimes(grad.T, a)
+        h_points = sum(hess_points[1:], hess_points[0])
+        jac = ca.Function("clearance_jac", [t], [ca.vertcat(*values), ca.mtimes(grad, p_jac)])
+        hess = ca.Function("clearance_hess", [t, a], [
+            ca.mtimes([p_jac.T, h_points, p_jac]) + point_hess(t, mu_val)])
+        return jac, hess, n
 
     def __call__(self, theta: ca.MX, mapped: Mapper = plain_map) -> ca.MX:
         """Clearances (n_pairs × K) at the K columns of θ (n × K); ``mapped`` maps the
@@ -338,7 +387,7 @@ class BezierShooting:
         (1°)²: Φ_int in rad² is ~1e-4 where IPOPT's tolerance is 1e-8; or in s); the penalty
         cost is scaled already. The task's numbers are the NLP's parameters.
         """
-        bz, num = self.bezier, self.parameters.symbols
+        bz = self.bezier
         n_var, rule = bz.n_var, bz.tf_mode == "rule"
         lbz, ubz = bz.lower_bounds, bz.upper_bounds
         x, tf, p = ca.MX.sym("x", n_var), ca.MX.sym("tf"), self.parameters.symbol
@@ -346,19 +395,48 @@ class BezierShooting:
         # of (x, t_f, p): through the nested call CasADi differentiated the clearances once
         # more, and without the Function it differentiates a graph three times the size;
         # the clearances pair by pair, whose derivatives are smaller
+        cost, rows = self._nlp_rows(x, tf, plain_map, pairwise=True)
+        timed = rule and ca.depends_on(ca.vertcat(cost, rows), tf)
+        lifts = [(self.model.base_omega, None)]
+        if self.capsules is not None:
+            lifts.append((self.clearance, self.capsules.derivatives()))
+        lift = Lift(lifts)
+        lifted_cost, lifted_rows = self._nlp_rows(x, tf, lift, pairwise=False)
+        symbols = [item.out for item in lift.lifted]
+        args = [ca.vertcat(*item.args) for item in lift.lifted]
+        # the lifted kernels' inputs must be of x and t_f alone (not of another's output)
+        separable = bool(symbols) and not ca.depends_on(ca.vertcat(*map(ca.vec, args)),
+                                                        ca.vertcat(*map(ca.vec, symbols)))
+        terms = ca.Function("nlp_terms", [x, tf, p], [cost, rows])
+        if timed:
+            z = ca.MX.sym("z", n_var + 1)
+            lbz = np.append(lbz, self.options.t_min)
+            ubz = np.append(ubz, self.options.tf_bounds[1])
+            at = (z[:n_var], z[n_var], p)
+        else:  # f and g do not depend on t_f: pass the rule's, as evaluate does
+            z = x
+            at = (x, bz.execution_time(x, self.curve), p)
+        exact = None
+        if separable:
+            lifted = ca.Function("nlp_lifted", [x, tf, p, *symbols], [lifted_cost, lifted_rows],
+                                 {"max_num_dir": 1})
+            inputs = ca.Function("nlp_lifted_inputs", [x, tf, p], args).call(list(at))
+            exact = derivatives(z, p, *lifted(*at, *symbols), [
+                Lifted(item.kernel, item.n, (u,), item.out, item.derivatives)
+                for item, u in zip(lift.lifted, inputs, strict=True)])
+        return NLP(z, *terms(*at), lbz, ubz, n_var, p, self.parameters.values, exact)
+
+    def _nlp_rows(self, x: ca.MX, tf: ca.MX, mapped: Mapper,
+                  pairwise: bool) -> tuple[ca.MX, ca.MX]:
+        """The NLP's cost and rows (task, clearance and hull rows) of x and t_f (:meth:`nlp`);
+        in the ``"rule"`` time mode without a use of t_f, the hull rows that the rule meets
+        are left out."""
+        bz, num = self.bezier, self.parameters.symbols
+        rule = bz.tf_mode == "rule"
         f, g, _ = self.expressions(x, tf if rule else bz.execution_time(x, self.curve),
-                                   pairwise=True)
+                                   mapped, pairwise=pairwise)
         hull = bz.hull_conditions(x, tf=tf if rule else None, numbers=self.curve)
-        timed = rule and ca.depends_on(ca.vertcat(f, g), tf)
-        if rule and not timed:  # the rule meets the velocity and acceleration rows
+        if rule and not ca.depends_on(ca.vertcat(f, g), tf):
             hull = hull[[i for i, d in enumerate(ca.which_depends(hull, tf, 1, True)) if not d]]
         cost = f / num["nlp_scale"] if "nlp_scale" in num else f
-        terms = ca.Function("nlp_terms", [x, tf, p], [cost, ca.vertcat(g, hull)])
-        values = self.parameters.values
-        if not timed:  # f and g do not depend on t_f: pass the rule's, as evaluate does
-            return NLP(x, *terms(x, bz.execution_time(x, self.curve), p), lbz, ubz, n_var, p,
-                       values)
-        z = ca.MX.sym("z", n_var + 1)
-        lbz = np.append(lbz, self.options.t_min)
-        ubz = np.append(ubz, self.options.tf_bounds[1])
-        return NLP(z, *terms(z[:n_var], z[n_var], p), lbz, ubz, n_var, p, values)
+        return cost, ca.vertcat(g, hull)

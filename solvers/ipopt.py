@@ -87,9 +87,10 @@ class Ipopt:
     offsets within ± spread × half the box's width per variable, clipped to the box; 2 covers
     the whole box); feasibility_tol [1e-6] (for the result's ``feasible``);
     print_level [0]; compiled [True] (the gradient, constraint Jacobian and Lagrangian Hessian
-    that IPOPT calls are generated as C into one library, built once per robot and structure
-    of the task at -Og and cached on disk: the task's numbers are its parameters, so a new goal
-    compiles nothing);
+    that IPOPT calls, the problem's own where its NLP has them (a scenario's, by the chain rule
+    through its kernels: :mod:`problems.derivatives`), are generated as C into one library,
+    built once per robot and structure of the task at -Og and cached on disk: the task's
+    numbers are its parameters, so a new goal compiles nothing);
     ipopt_options [None] (more IPOPT options, passed through).
     """
 
@@ -135,7 +136,11 @@ class Ipopt:
         ipopt = {"max_iter": o.max_iterations, "tol": o.tol,
                  "constr_viol_tol": o.constr_viol_tol, "print_level": o.print_level,
                  "hessian_approximation": o.hessian, "bound_relax_factor": 0.0,
-                 "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes"}
+                 "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes",
+                 # MUMPS unscaled: scaling these KKT systems (a few dense columns against
+                 # hundreds of clearance rows) cost more than the factorisations it eased,
+                 # with the same or fewer iterations on the bundled tasks
+                 "mumps_permuting_scaling": 0, "mumps_scaling": 0}
         if o.max_time is not None:
             ipopt["max_wall_time"] = float(o.max_time)
         ipopt.update(o.ipopt_options or {})
@@ -151,10 +156,12 @@ class Ipopt:
             oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],
                                  ["f", "g"], {"max_num_dir": 1})
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
-            derivatives = [solver.get_function(name) for _, name in needed]
-        if not o.compiled:
-            return problem, nlp, solver
-        built = compile_functions(derivatives, DERIVATIVE_FLAGS)
+            # the problem's own exact derivatives where it has them (cheaper than CasADi's
+            # differentiation of f and g), else CasADi's
+            own = nlp.derivatives or {}
+            derivatives = [own[option] if option in own else solver.get_function(name)
+                           for option, name in needed]
+        built = compile_functions(derivatives, DERIVATIVE_FLAGS) if o.compiled else derivatives
         compiled = dict(zip([option for option, _ in needed], built, strict=True))
         with CASADI_LOCK:
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})

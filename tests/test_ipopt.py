@@ -37,6 +37,60 @@ def test_nlp_derivatives_match_finite_differences():
 
 
 
+
+def _random_point(nlp, rng: np.random.Generator) -> np.ndarray:
+    return nlp.lbz + rng.uniform(0.2, 0.8, size=nlp.lbz.size) * (nlp.ubz - nlp.lbz)
+
+
+@pytest.mark.parametrize("name", ["single_arm_reach", "dual_arm_capture",
+                                  pytest.param("dual_arm_reactionless", marks=pytest.mark.slow),
+                                  pytest.param("dual_arm_capture_tumbling",
+                                               marks=pytest.mark.slow)])
+def test_chain_rule_derivatives_equal_casadis_own(name):
+    """The scenario's derivatives by the chain rule through its kernels (problems.derivatives)
+    against CasADi's differentiation of f and g as one graph, on the VM, at random points and
+    multipliers: the same numbers summed in another order."""
+    p = problems.get(name)
+    nlp, rng = p.nlp(), np.random.default_rng(11)
+    oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"], ["f", "g"])
+    solver = ca.nlpsol("reference", "ipopt", oracle, {"print_time": False,
+                                                      "ipopt": {"print_level": 0, "sb": "yes"}})
+    for _ in range(2):
+        z, lam = _random_point(nlp, rng), rng.normal(size=nlp.g.numel())
+        for option, reference in (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"),
+                                  ("hess_lag", "nlp_hess_l")):
+            args = [z, nlp.p_value] + ([0.7, lam] if option == "hess_lag" else [])
+            own = nlp.derivatives[option].call(args)
+            ref = solver.get_function(reference).call(args)
+            for a, b in zip(own, ref, strict=True):
+                a, b = np.array(ca.densify(a)), np.array(ca.densify(b))
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * max(1.0, np.abs(b).max()))
+
+
+def test_chain_rule_hessian_matches_differences_of_the_gradient():
+    """∇²L of the chain rule against central differences of λ_f ∇f + ∂gᵀλ_g from its own
+    gradient and Jacobian (dual_arm_reach: ω_b and the clearances lifted)."""
+    p = problems.get("dual_arm_reach")
+    nlp, rng = p.nlp(), np.random.default_rng(2)
+    d = nlp.derivatives
+    z, lam, lam_f = _random_point(nlp, rng), rng.normal(size=nlp.g.numel()), 0.7
+
+    def grad_l(at: np.ndarray) -> np.ndarray:
+        g_f = np.array(d["grad_f"](at, nlp.p_value)[1]).ravel()
+        jac = np.array(ca.densify(d["jac_g"](at, nlp.p_value)[1]))
+        return lam_f * g_f + jac.T @ lam
+
+    hess = np.array(ca.densify(d["hess_lag"](z, nlp.p_value, lam_f, lam)))
+    hess = np.triu(hess) + np.triu(hess, 1).T
+    h = 1e-6
+    for i in rng.choice(z.size, size=8, replace=False):
+        step = np.zeros(z.size)
+        step[i] = h
+        column = (grad_l(z + step) - grad_l(z - step)) / (2 * h)
+        np.testing.assert_allclose(hess[:, i], column, rtol=1e-5,
+                                   atol=1e-5 * np.abs(hess[:, i]).max())
+
+
 def test_compiled_derivatives_match_the_virtual_machine():
     """The gradient, constraint Jacobian and Lagrangian Hessian that IPOPT calls, compiled into
     one library, against the same Functions on CasADi's VM."""

@@ -1,0 +1,147 @@
+"""The NLP's exact derivatives by the chain rule through its costly kernels (model §6).
+
+CasADi differentiates an NLP as one graph: its Lagrangian Hessian is a forward sweep over the
+adjoint sweep per decision variable, and every sweep runs every kernel again, so the ω_b kernel
+at the 3N Gauss nodes and the clearance kernel at the check times are differentiated once per
+variable. Here these kernels are *lifted*: the cost and the rows are first built with a symbol ℓ
+in place of each mapped kernel's output (f̃(z, ℓ), g̃(z, ℓ)), the kernel's inputs u(z) being
+linear in z (Bézier samples). With ℓ = κ(u(z)), D = ∂ℓ/∂z = blockdiag(∂κ/∂u) ∂u/∂z and
+U = ∂u/∂z:
+
+* ∇f = ∂f̃/∂z + Dᵀ ∂f̃/∂ℓ, and ∂g/∂z = ∂g̃/∂z + ∂g̃/∂ℓ D;
+* ∇²L = Tᵀ ∇²L̃ T + Uᵀ blockdiag(∇²_u (a_cᵀ κ(u_c))) U, with L̃ = λ_f f̃ + λ_gᵀ g̃,
+  T = [I; D] and a_c = ∂L̃/∂ℓ_c at each column c (sample) of the kernel's map (T leaves out
+  the ℓ that L̃ is linear in, the clearances: they have no part in ∇²L̃).
+
+Each kernel's Jacobian and weighted Hessian are SX expressions of its few inputs (28 for ω_b,
+n for the clearances), and the rest of the graph (the Magnus steps, the end poses, the hull
+rows) is what CasADi still differentiates along the z directions. The result is the same
+derivative, summed in another order: equal to rounding (tests compare both).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+
+ONE = {"helper_options": {"max_num_dir": 1}}
+"""Options of the graph-level derivatives: one direction per sweep, whose code is a fraction of
+the size of many (the kernels' derivatives are then generated once per kind of sweep)."""
+
+Derivatives = tuple[ca.Function, ca.Function, int]
+"""A kernel's (u → (κ, ∂κ/∂u), (u, a) → ∇²_u aᵀκ(u), size of u), u its stacked inputs."""
+
+
+@dataclass
+class Lifted:
+    """One lifted map: ``kernel`` over ``n`` columns, its inputs ``args`` (MX of z and p), the
+    symbol ``out`` standing for its single output (m × n), and the kernel's
+    :data:`Derivatives` if it has its own (None: :func:`kernel_derivatives`)."""
+
+    kernel: ca.Function
+    n: int
+    args: tuple[ca.MX, ...]
+    out: ca.MX
+    derivatives: Derivatives | None = None
+
+
+class Lift:
+    """A :data:`~trajopt.lanes.Mapper` that maps the given kernels by symbols (recorded in
+    :attr:`lifted`) and every other kernel by ``kernel.map(n)``.
+
+    Args:
+        kernels: (kernel, its own :data:`Derivatives` or None) pairs.
+    """
+
+    def __init__(self, kernels: Sequence[tuple[ca.Function, Derivatives | None]]) -> None:
+        self.kernels = list(kernels)
+        self.lifted: list[Lifted] = []
+
+    def __call__(self, kernel: ca.Function, n: int) -> Callable[..., ca.MX]:
+        own = [d for k, d in self.kernels if k is kernel]
+        if not own or kernel.n_out() != 1:
+            return kernel.map(n)
+
+        def call(*args: ca.MX) -> ca.MX:
+            out = ca.MX.sym(f"lifted_{kernel.name()}_{len(self.lifted)}",
+                            kernel.size1_out(0), n)
+            self.lifted.append(Lifted(kernel, n, tuple(args), out, own[0]))
+            return out
+
+        return call
+
+
+def kernel_derivatives(kernel: ca.Function) -> Derivatives:
+    """A kernel's :data:`Derivatives` as SX Functions of its stacked inputs."""
+    inputs = [ca.SX.sym(kernel.name_in(i), kernel.sparsity_in(i)) for i in range(kernel.n_in())]
+    u = ca.vertcat(*[ca.vec(i) for i in inputs])
+    value = kernel(*inputs)
+    value = ca.vec(value if isinstance(value, ca.SX) else value[0])
+    a = ca.SX.sym("a", value.numel())
+    jac = ca.Function(f"{kernel.name()}_jac", [u], [value, ca.jacobian(value, u)])
+    hess = ca.Function(f"{kernel.name()}_hess", [u, a],
+                       [ca.hessian(ca.dot(a, value), u)[0]])
+    return jac, hess, int(u.numel())
+
+
+def blocks(mapped: ca.MX, n: int) -> ca.MX:
+    """The n horizontally stacked blocks of ``mapped`` as a block diagonal."""
+    width = mapped.shape[1] // n
+    return ca.diagcat(*[mapped[:, c * width:(c + 1) * width] for c in range(n)])
+
+
+def derivatives(z: ca.MX, p: ca.MX, f_lifted: ca.MX, g_lifted: ca.MX,
+                lifted: list[Lifted]) -> dict[str, ca.Function] | None:
+    """``grad_f``, ``jac_g`` and ``hess_lag`` Functions with the signatures of IPOPT's nlpsol
+    (``(x, p) → (f, ∇f)``, ``(x, p) → (g, ∂g/∂x)``, ``(x, p, lam_f, lam_g) → triu ∇²L``) for
+    the NLP f(z) = f̃(z, κ(u(z))), g likewise; None when nothing is lifted or a kernel's
+    inputs are not linear in z (then CasADi's own derivatives apply)."""
+    if not lifted or any(a.shape[1] != item.n for item in lifted for a in item.args):
+        return None
+    n_z, n_g = z.numel(), g_lifted.numel()
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+    lagrangian = lam_f * f_lifted + ca.dot(lam_g, g_lifted)
+    symbols = [item.out for item in lifted]
+    adjoints = [ca.gradient(lagrangian, s, ONE) for s in symbols]  # ∂L̃/∂ℓ
+    # an ℓ that L̃ is linear in (the clearance rows) has no part in ∇²L̃: left out of T
+    curved = [ca.depends_on(a, ca.vertcat(z, *map(ca.vec, symbols))) for a in adjoints]
+    values, jacobians, curvature = [], [], ca.MX.zeros(n_z, n_z)
+    for item, adjoint in zip(lifted, adjoints, strict=True):
+        jac, hess, n_u = item.derivatives or kernel_derivatives(item.kernel)
+        u = ca.vertcat(*item.args)  # column c: the kernel's inputs at sample c
+        big_u = ca.jacobian(ca.vec(u), z)  # U, constant for inputs linear in z
+        if u.shape[0] != n_u or ca.depends_on(big_u, z):
+            return None
+        value, kernel_jac = jac.map(item.n)(u)
+        values.append(value)
+        jacobians.append(ca.mtimes(blocks(kernel_jac, item.n), big_u))
+        weighted = hess.map(item.n)(u, adjoint)
+        curvature += ca.mtimes([big_u.T, blocks(weighted, item.n), big_u])
+    ds = [ca.MX.sym(f"D{i}", d.sparsity()) for i, d in enumerate(jacobians)]
+    # Tᵀ ∇²L̃ T: the Hessian in δ of L̃(z + δ, ℓ + D δ) at δ = 0
+    delta = ca.MX.sym("delta", n_z)
+    moved = [s + ca.reshape(ca.mtimes(d, delta), s.shape) if bent else s
+             for s, d, bent in zip(symbols, ds, curved, strict=True)]
+    shifted = ca.Function("lagrangian", [z, p, lam_f, lam_g, *symbols], [lagrangian],
+                          {"max_num_dir": 1})(z + delta, p, lam_f, lam_g, *moved)
+    along = ca.jacobian(ca.gradient(shifted, delta, ONE), delta, ONE)
+    along = ca.substitute(along, delta, ca.DM.zeros(n_z))
+    grad = ca.gradient(f_lifted, z, ONE)
+    jac_g = ca.jacobian(g_lifted, z, ONE)
+    for s, d in zip(symbols, ds, strict=True):
+        grad += ca.mtimes(d.T, ca.vec(ca.gradient(f_lifted, s, ONE)))
+        jac_g += ca.mtimes(ca.jacobian(g_lifted, ca.vec(s), ONE), d)
+    # the lifted symbols and D replaced by their values
+    outer, inner = [z, p, *symbols, *ds], [z, p, *values, *jacobians]
+    f_grad = ca.Function("lifted_grad", outer, [f_lifted, grad])(*inner)
+    g_jac = ca.Function("lifted_jac", outer, [g_lifted, jac_g])(*inner)
+    hess = ca.Function("lifted_hess", [*outer, lam_f, lam_g], [along + curvature])(
+        *inner, lam_f, lam_g)
+    return {
+        "grad_f": ca.Function("nlp_grad_f", [z, p], f_grad, ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [z, p], g_jac, ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [z, p, lam_f, lam_g], [ca.triu(hess)],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }

@@ -92,6 +92,27 @@ def blocks(mapped: ca.MX, n: int) -> ca.MX:
     return ca.diagcat(*[mapped[:, c * width:(c + 1) * width] for c in range(n)])
 
 
+def _by_column(jac: ca.Function, hess: ca.Function, n_u: int, big_u: ca.MX, n: int, u: ca.MX,
+               adjoint: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
+    """κ (m × n), D = ∂vec(ℓ)/∂z and Σ_c U_cᵀ ∇²_u(a_cᵀκ(u_c)) U_c, column by column: U_c
+    (the rows of U of column c) has a few entries per row, so each product is small, where the
+    block-diagonal products over all columns at once cost more than the kernels."""
+    rows = [big_u[c * n_u:(c + 1) * n_u, :] for c in range(n)]
+    pattern = rows[0].sparsity()
+    for r in rows[1:]:
+        pattern = pattern + r.sparsity()  # the union: one input sparsity for every column
+    u_c, a_c = ca.MX.sym("u", n_u), ca.MX.sym("a", jac.size1_out(0))
+    block = ca.MX.sym("U", pattern)
+    value, j = jac(u_c)
+    column_jac = ca.Function("column_jac", [u_c, block], [value, ca.mtimes(j, block)])
+    column_hess = ca.Function("column_hess", [u_c, a_c, block],
+                              [ca.mtimes([block.T, hess(u_c, a_c), block])])
+    stacked = ca.horzcat(*[ca.project(r, pattern) for r in rows])
+    value, d = column_jac.map(n)(u, stacked)
+    curvature = column_hess.map("column_hess_sum", "serial", n, [], [0])(u, adjoint, stacked)
+    return value, ca.vertcat(*ca.horzsplit(d, d.shape[1] // n)), curvature
+
+
 def derivatives(z: ca.MX, p: ca.MX, f_lifted: ca.MX, g_lifted: ca.MX,
                 lifted: list[Lifted]) -> dict[str, ca.Function] | None:
     """``grad_f``, ``jac_g`` and ``hess_lag`` Functions with the signatures of IPOPT's nlpsol
@@ -114,11 +135,10 @@ def derivatives(z: ca.MX, p: ca.MX, f_lifted: ca.MX, g_lifted: ca.MX,
         big_u = ca.jacobian(ca.vec(u), z)  # U, constant for inputs linear in z
         if u.shape[0] != n_u or ca.depends_on(big_u, z):
             return None
-        value, kernel_jac = jac.map(item.n)(u)
+        value, d, h = _by_column(jac, hess, n_u, big_u, item.n, u, adjoint)
         values.append(value)
-        jacobians.append(ca.mtimes(blocks(kernel_jac, item.n), big_u))
-        weighted = hess.map(item.n)(u, adjoint)
-        curvature += ca.mtimes([big_u.T, blocks(weighted, item.n), big_u])
+        jacobians.append(d)
+        curvature += h
     ds = [ca.MX.sym(f"D{i}", d.sparsity()) for i, d in enumerate(jacobians)]
     # Tᵀ ∇²L̃ T: the Hessian in δ of L̃(z + δ, ℓ + D δ) at δ = 0
     delta = ca.MX.sym("delta", n_z)

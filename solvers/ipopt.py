@@ -155,11 +155,12 @@ class Ipopt:
             nlp = problem.nlp()
             oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],
                                  ["f", "g"], {"max_num_dir": 1})
-            solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
             # the problem's own exact derivatives where it has them (cheaper than CasADi's
             # differentiation of f and g), else CasADi's
             own = nlp.derivatives or {}
-            derivatives = [own[option] if option in own else solver.get_function(name)
+            if any(option not in own for option, _ in needed):
+                casadis = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
+            derivatives = [own[option] if option in own else casadis.get_function(name)
                            for option, name in needed]
         built = compile_functions(derivatives, DERIVATIVE_FLAGS) if o.compiled else derivatives
         compiled = dict(zip([option for option, _ in needed], built, strict=True))

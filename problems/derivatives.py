@@ -149,10 +149,15 @@ def derivatives(z: ca.MX, p: ca.MX, f_lifted: ca.MX, g_lifted: ca.MX,
     along = ca.jacobian(ca.gradient(shifted, delta, ONE), delta, ONE)
     along = ca.substitute(along, delta, ca.DM.zeros(n_z))
     grad = ca.gradient(f_lifted, z, ONE)
-    jac_g = ca.jacobian(g_lifted, z, ONE)
     for s, d in zip(symbols, ds, strict=True):
         grad += ca.mtimes(d.T, ca.vec(ca.gradient(f_lifted, s, ONE)))
-        jac_g += ca.mtimes(ca.jacobian(g_lifted, ca.vec(s), ONE), d)
+    # ∂g/∂z as the Jacobian in δ of g̃(z + δ, ℓ + D δ): n_z forward sweeps, where ∂g̃/∂ℓ
+    # would take one per entry of ℓ (or per row)
+    rows = ca.Function("rows", [z, p, *symbols], [g_lifted], {"max_num_dir": 1})
+    jac_g = ca.jacobian(rows(z + delta, p, *[s + ca.reshape(ca.mtimes(d, delta), s.shape)
+                                              for s, d in zip(symbols, ds, strict=True)]),
+                        delta, ONE)
+    jac_g = ca.substitute(jac_g, delta, ca.DM.zeros(n_z))
     # the lifted symbols and D replaced by their values
     outer, inner = [z, p, *symbols, *ds], [z, p, *values, *jacobians]
     f_grad = ca.Function("lifted_grad", outer, [f_lifted, grad])(*inner)

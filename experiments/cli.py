@@ -63,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
                    "needs the extra [dask]")
     p.add_argument("--no-figures", action="store_true", help="write the tables only")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--solver", action="append", metavar="LABEL",
+                   help="only the runs of this solver label (repeat for several); the other "
+                   "runs' records are kept as they are and the tables use them all")
     p.set_defaults(handler=_run)
 
     p = sub.add_parser("table", help="write and print the tables of a run directory",
@@ -168,7 +171,7 @@ def _run(args) -> int:
 
     experiment = config.load(args.experiment)
     outcome = sweep.sweep(experiment, args.out, jobs=args.jobs, scheduler=args.scheduler,
-                          progress=not args.quiet)
+                          progress=not args.quiet, solvers=args.solver)
     print(f"{outcome.run_dir}: {outcome.total} runs — {outcome.done} run now, "
           f"{outcome.skipped} finished before, {len(outcome.failed)} failed")
     if outcome.interrupted:

@@ -187,32 +187,41 @@ def _sigterm_interrupts() -> Iterator[None]:
 
 
 def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
-          scheduler: str | None = None, progress: bool = True) -> Outcome:
+          scheduler: str | None = None, progress: bool = True,
+          solvers: list[str] | None = None) -> Outcome:
     """Run every unfinished run of ``experiment`` into ``out/<name>``.
 
     Args:
         jobs: parallel worker processes (default: the number of CPUs); ignored with a scheduler.
         scheduler: address of a Dask scheduler (``tcp://host:8786``) to run on instead.
         progress: show progress bars (runs done, ETA).
+        solvers: only the runs of these solver labels (default: all); the others' records stay
+            as they are, for redoing the rows that a change of one solver moved.
     """
     jobs = jobs or os.cpu_count() or 1
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs!r}")
+    labels = list(dict.fromkeys(spec.solver for spec in experiment.runs))
+    for label in solvers or ():
+        if label not in labels:
+            raise ValueError(f"solver {label!r} is not a solver label of experiment "
+                             f"{experiment.name!r} (its labels: {', '.join(labels)})")
     if scheduler is not None and importlib.util.find_spec("distributed") is None:
         raise ImportError('a scheduler needs Dask: pip install -e ".[dask]"')
     if scheduler is not None:
         check_scheduler(scheduler)
     run_dir = make_dir(out, experiment.name)
     with locked(run_dir), _sigterm_interrupts():
-        return _sweep(experiment, out, jobs, scheduler, progress)
+        return _sweep(experiment, out, jobs, scheduler, progress, solvers)
 
 
 def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
-           progress: bool) -> Outcome:
+           progress: bool, solvers: list[str] | None = None) -> Outcome:
     run_dir = open_run_dir(experiment, out)
     done = runs.finished(run_dir)
-    pending = [spec for spec in experiment.runs if spec.id not in done]
-    outcome = Outcome(run_dir, len(experiment.runs), skipped=len(experiment.runs) - len(pending))
+    chosen = [spec for spec in experiment.runs if not solvers or spec.solver in solvers]
+    pending = [spec for spec in chosen if spec.id not in done]
+    outcome = Outcome(run_dir, len(chosen), skipped=len(chosen) - len(pending))
     session = {"started": runs.now(), "jobs": None if scheduler else jobs,
                "scheduler": scheduler, "versions": runs.versions()}
     bar = tqdm(total=len(pending), desc=experiment.name, unit="run", disable=not progress,

@@ -181,6 +181,26 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert (again.skipped, again.done, again.failed) == (1, 0, [bad.id])  # retried, still fails
 
 
+
+def test_a_sweep_of_some_solvers_redoes_their_runs_only(tmp_path):
+    """``solvers``: the runs of those labels are done (again, where their arrays were dropped,
+    as in results/); the other records stay untouched and the tables use them all."""
+    a = RunSpec("planar_reach", {}, "PSO", "ConstrainedPSO", {"max_iterations": 3}, 0)
+    b = RunSpec("planar_reach", {}, "other", "ConstrainedPSO", {"max_iterations": 4}, 0)
+    experiment = Experiment("some", "", tmp_path / "some.toml", "x", [a, b])
+    assert sweep.sweep(experiment, tmp_path, jobs=1, progress=False).done == 2
+    run_dir = tmp_path / "some"
+    for spec in (a, b):  # the arrays dropped, as results/ keeps the records only
+        (run_dir / "runs" / f"{spec.id}.npz").unlink()
+    kept = (run_dir / "runs" / f"{b.id}.json").read_bytes()
+    outcome = sweep.sweep(experiment, tmp_path, jobs=1, progress=False, solvers=["PSO"])
+    assert (outcome.total, outcome.done, outcome.skipped) == (1, 1, 0)
+    assert set(runs.finished(run_dir)) == {a.id}
+    assert (run_dir / "runs" / f"{b.id}.json").read_bytes() == kept
+    assert {r["id"] for r in runs.checked_records(run_dir)[0]} == {a.id, b.id}
+    with pytest.raises(ValueError, match="'PSO-paper' is not a solver label.*PSO, other"):
+        sweep.sweep(experiment, tmp_path, jobs=1, progress=False, solvers=["PSO-paper"])
+
 def test_unfinished_or_corrupt_run_files_do_not_count_as_finished(tmp_path):
     spec = RunSpec("planar_reach", {}, "PSO", "ConstrainedPSO", {"max_iterations": 3}, 0)
     record, arrays = runs.execute(spec, "e")

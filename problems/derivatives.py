@@ -8,7 +8,9 @@ in place of each mapped kernel's output (f̃(z, ℓ), g̃(z, ℓ)), the kernel's
 linear in z (Bézier samples). With ℓ = κ(u(z)), D = ∂ℓ/∂z = blockdiag(∂κ/∂u) ∂u/∂z and
 U = ∂u/∂z:
 
-* ∇f = ∂f̃/∂z + Dᵀ ∂f̃/∂ℓ, and ∂g/∂z = ∂g̃/∂z + ∂g̃/∂ℓ D;
+* ∇f = ∂f̃/∂z + Dᵀ ∂f̃/∂ℓ, and ∂g/∂z = ∂g̃/∂z + ∂g̃/∂ℓ D, taken as the Jacobian in δ of
+  g̃(z + δ, ℓ + D δ) (one forward sweep per variable, where ∂g̃/∂ℓ would take one per entry of
+  ℓ);
 * ∇²L = Tᵀ ∇²L̃ T + Uᵀ blockdiag(∇²_u (a_cᵀ κ(u_c))) U, with L̃ = λ_f f̃ + λ_gᵀ g̃,
   T = [I; D] and a_c = ∂L̃/∂ℓ_c at each column c (sample) of the kernel's map (T leaves out
   the ℓ that L̃ is linear in, the clearances: they have no part in ∇²L̃).
@@ -95,8 +97,8 @@ def blocks(mapped: ca.MX, n: int) -> ca.MX:
 def _by_column(jac: ca.Function, hess: ca.Function, n_u: int, big_u: ca.MX, n: int, u: ca.MX,
                adjoint: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
     """κ (m × n), D = ∂vec(ℓ)/∂z and Σ_c U_cᵀ ∇²_u(a_cᵀκ(u_c)) U_c, column by column: U_c
-    (the rows of U of column c) has a few entries per row, so each product is small, where the
-    block-diagonal products over all columns at once cost more than the kernels."""
+    (the rows of U of column c) has a few entries per row, so each product is small (the
+    block-diagonal products over all columns at once were as fast, in a fifth more code)."""
     rows = [big_u[c * n_u:(c + 1) * n_u, :] for c in range(n)]
     pattern = rows[0].sparsity()
     for r in rows[1:]:

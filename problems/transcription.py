@@ -231,7 +231,7 @@ class BezierShooting:
 
     def lane_evaluator(self) -> ca.Function:
         """:attr:`evaluator` with ω_b at the Gauss nodes and the clearances at the check times
-        on eight SIMD lanes (:mod:`trajopt.lanes`): the same expressions, for code generation
+        on SIMD lanes (:mod:`trajopt.lanes`): the same expressions, for code generation
         only (no derivatives, no VM); sin and cos in those kernels within 1 ulp of the C
         library's."""
         return self._functions(lane_map_or_map)[1]

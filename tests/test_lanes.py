@@ -18,14 +18,16 @@ from trajopt.lanes import lane_map, lane_map_or_map
 needs_compiler = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 
 
-def compiled_pair(kernel: ca.Function, n: int) -> tuple[ca.Function, ca.Function]:
-    """kernel.map(n) compiled by CasADi's code, and the same map on lanes compiled."""
+def compiled_pair(kernel: ca.Function, n: int,
+                  width: int | None = None) -> tuple[ca.Function, ca.Function]:
+    """kernel.map(n) compiled by CasADi's code, and the same map on ``width`` lanes (default
+    this processor's) compiled."""
     args = [ca.MX.sym(f"a{i}", kernel.sparsity_in(i).size1(), n) for i in range(kernel.n_in())]
-    lanes = lane_map(kernel, n)
+    lanes = lane_map(kernel, n, width)
     assert lanes is not None
     out = lanes(*args)
     out = list(out) if isinstance(out, (list, tuple)) else [out]
-    wrapped = ca.Function(f"lanes_probe_{kernel.name()}_{n}", args, out)
+    wrapped = ca.Function(f"lanes_probe_{kernel.name()}_{n}_{width}", args, out)
     return compile_function(kernel.map(n)), compile_function(wrapped)
 
 
@@ -49,11 +51,15 @@ def every_operation() -> ca.Function:
                         cross * clamp + ca.dot(y, y)])
 
 
+WIDTHS = sorted(lanes.WIDTHS.values())
+
+
 @needs_compiler
+@pytest.mark.parametrize("width", WIDTHS)
 @pytest.mark.parametrize("n", [1, 8, 13])
-def test_lanes_are_the_map_bit_for_bit_without_trigonometry(n, rng):
+def test_lanes_are_the_map_bit_for_bit_without_trigonometry(n, width, rng):
     kernel = every_operation()
-    plain, lanes = compiled_pair(kernel, n)
+    plain, lanes = compiled_pair(kernel, n, width)
     X = np.round(rng.uniform(-2, 2, (4, n)), 1)  # one decimal: ties for ==, <= and fmin
     Y = np.round(rng.uniform(-2, 2, (3, n)), 1)
     X[:, 0] = 0.0
@@ -76,6 +82,32 @@ def test_lane_sin_and_cos_are_within_one_ulp_of_the_c_library(rng):
             assert abs(have - want) <= np.spacing(abs(want)), (v, have, want)
 
 
+@needs_compiler
+def test_every_width_gives_the_same_bits_on_the_attitude_kernel(rng):
+    """The ω_b kernel (sin and cos of the joint angles included) at 2, 4 and 8 lanes: a
+    processor's width never moves a result."""
+    kernel = problems.get("dual_arm_reach", compiled=False).transcription.model.base_omega
+    n = 13
+    inputs = [rng.uniform(-3, 3, (kernel.sparsity_in(i).size1(), n))
+              for i in range(kernel.n_in())]
+    got = [outputs(compiled_pair(kernel, n, width)[1], *inputs) for width in WIDTHS]
+    plain = outputs(compiled_pair(kernel, n, WIDTHS[0])[0], *inputs)
+    for other in got[1:]:
+        for a, b in zip(other, got[0], strict=True):
+            np.testing.assert_array_equal(a, b)
+    for a, b in zip(got[0], plain, strict=True):  # and the kernel's values (sin within 1 ulp)
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
+
+
+def test_lane_width_follows_the_simd_cap(monkeypatch):
+    monkeypatch.setattr(lanes.cpu, "features", lambda: {"avx2", "avx512f"})
+    for cap, width in (("", 8), ("avx2", 4), ("sse2", 2)):
+        monkeypatch.setenv("TRAJOPT_SIMD", cap)
+        assert lanes.lane_width() == width
+    with pytest.raises(ValueError, match="width must be one of"):
+        lanes.lane_body(every_operation(), 3, 16)
+
+
 def test_a_kernel_without_a_lane_form_keeps_casadis_map():
     x = ca.SX.sym("x", 2)
     kernel = ca.Function("with_exp", [x], [ca.exp(x[0]) * x[1]])
@@ -95,7 +127,8 @@ def test_every_scenarios_kernels_have_a_lane_form(name):
     assert obstacles is None or lane_map(obstacles.kernel, 3) is not None
 
 
-def test_lanes_header_builds_without_warnings_and_matches_libm(tmp_path):
+@pytest.mark.parametrize("width", sorted(lanes.WIDTHS.values()))
+def test_lanes_header_builds_without_warnings_and_matches_libm(tmp_path, width):
     """trajopt/lanes.h with a driver of its own, -Wall -Wextra -Werror: sin and cos within
     1 ulp of libm, fmin, fmax, fabs and sqrt bit for bit (NaN operands included)."""
     compiler = find_compiler()
@@ -104,7 +137,7 @@ def test_lanes_header_builds_without_warnings_and_matches_libm(tmp_path):
     package = Path(lanes.__file__).parent
     binary = tmp_path / "lanes_check"
     build = subprocess.run([compiler, "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
-                            "-Werror", f"-I{package}",
+                            "-Werror", f"-DTL_WIDTH={width}", f"-I{package}",
                             str(Path(__file__).with_name("c") / "lanes_check.c"), "-lm", "-o",
                             str(binary)], capture_output=True, text=True)
     assert build.returncode == 0, build.stderr

@@ -1,9 +1,9 @@
-/* Lane operations of trajopt.lanes: eight doubles per GCC vector, and the operations that the
+/* Lane operations of trajopt.lanes: TL_WIDTH doubles per GCC vector, and the operations that the
    generated kernels use on them with the bits of the scalar code (IEEE rounding lane by lane;
    sin and cos by a Cody-Waite reduction and FreeBSD's k_sin/k_cos, within 1 ulp of glibc).
    lanes.py puts this text at the top of every lane kernel's body. */
-typedef double tl_vd __attribute__((vector_size(64)));
-typedef long long tl_vi __attribute__((vector_size(64)));
+typedef double tl_vd __attribute__((vector_size(8 * TL_WIDTH)));
+typedef long long tl_vi __attribute__((vector_size(8 * TL_WIDTH)));
 #ifndef TRAJOPT_LANES
 #define TRAJOPT_LANES
 #define TL_SIGN (((tl_vi){0}) + (-0x7fffffffffffffffLL - 1))
@@ -14,7 +14,7 @@ typedef long long tl_vi __attribute__((vector_size(64)));
 #define TL_FMIN(x, y) TL_SEL(((x) < (y)) | ((y) != (y)), x, y) /* C's fmin: NaN y gives x */
 #define TL_FMAX(x, y) TL_SEL(((x) > (y)) | ((y) != (y)), x, y)
 #define TL_SQRT(x) ({ tl_vd x_ = (x), r_; int l_; \
-  for (l_ = 0; l_ < 8; ++l_) { r_[l_] = sqrt(x_[l_]); } \
+  for (l_ = 0; l_ < TL_WIDTH; ++l_) { r_[l_] = sqrt(x_[l_]); } \
   r_; })
 /* sin and cos of x: n = rint(2x/pi), r = x - n pi/2 (pi/2 in three parts, the second step with
    its rounding error carried: FreeBSD e_rem_pio2.c), FreeBSD's k_sin/k_cos on r, the quadrant

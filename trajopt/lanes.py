@@ -1,10 +1,15 @@
-"""A mapped SX kernel as C that evaluates eight of its map's iterations at once (SIMD lanes).
+"""A mapped SX kernel as C that evaluates several of its map's iterations at once (SIMD lanes).
 
 ``kernel.map(n)`` in generated C calls the kernel's scalar code n times. :func:`lane_map`
 returns a Function with the same inputs and outputs whose generated C runs the kernel's
-instruction list on GCC vector types (``vector_size``, eight doubles) over blocks of eight
-iterations, so one vector instruction does the work of eight scalar ones (the ω_b kernel at the
-rollout's 3N Gauss nodes and the clearances at the check times are ≈ 5/6 of ``evaluate``).
+instruction list on GCC vector types (``vector_size``) over blocks of ``width`` iterations, so
+one vector instruction does the work of ``width`` scalar ones (the ω_b kernel at the rollout's
+3N Gauss nodes and the clearances at the check times are ≈ 5/6 of ``evaluate``).
+
+The width is that of one vector register (:func:`lane_width`: 8 doubles with AVX-512, 4 with
+AVX2, 2 with SSE2). A wider vector than the registers is split by gcc into several registers
+per value, and the kernels' long instruction lists then spill most of their values to the
+stack: eight lanes on AVX2 ran no faster than the scalar code.
 
 Every operation is the scalar one lane by lane, in the same order, with IEEE rounding (no
 reassociation, no fused multiply-add: build with ``-ffp-contract=off``), except sin and cos: the
@@ -14,7 +19,7 @@ polynomial instead — Cody–Waite reduction by π/2 in three parts (exact prod
 |x| < 2²⁰ π/2 ≈ 1.6e6) and the minimax kernels of FreeBSD's ``k_sin.c``/``k_cos.c`` — within
 1 ulp of glibc's on the 3,213 arguments up to 1e5 of the tests (the kernels see joint angles;
 sin(−0) is +0). Built with ``-ffp-contract=off`` the bits are the same on every processor and
-vector width, which the C library's processor-dependent variants do not promise.
+at every width, which the C library's processor-dependent variants do not promise.
 
 The result is for code generation only: it has no derivatives and cannot be evaluated by
 CasADi's virtual machine (a ``Function.jit`` body with ``jit`` off). :func:`lane_map` returns
@@ -29,10 +34,22 @@ from pathlib import Path
 
 import casadi as ca
 
+from trajopt import cpu
+
 Mapper = Callable[[ca.Function, int], ca.Function]  # (kernel, n) → its map over n columns
 
 _PRELUDE = Path(__file__).with_name("lanes.h").read_text()
 """The lane types and operations (C in ``lanes.h``), at the top of every lane body."""
+
+WIDTHS = {"sse2": 2, "avx2": 4, "avx512": 8}
+"""Doubles per vector register, by :data:`trajopt.cpu.SIMD` width."""
+
+
+def lane_width() -> int:
+    """Lanes per vector for the width the generated code is built for
+    (:func:`trajopt.cpu.simd`, which ``$TRAJOPT_SIMD`` caps)."""
+    return WIDTHS[cpu.simd()]
+
 
 _BINARY = {ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
            ca.OP_DIV: "{0} / {1}", ca.OP_FMIN: "TL_FMIN({0}, {1})",
@@ -47,10 +64,12 @@ _UNARY = {ca.OP_ASSIGN: "{0}", ca.OP_NEG: "-{0}", ca.OP_SQ: "{0} * {0}", ca.OP_T
           ca.OP_NOT: "TL_BOOL({0} == 0)"}
 
 
-def lane_body(kernel: ca.Function, n: int) -> str | None:
-    """The C body of ``kernel.map(n)`` on eight lanes (inputs ``i<k>``, outputs ``o<k>``, each
-    the kernel's nonzeros for iteration 0, then 1, ...); None if the kernel is not an SX
+def lane_body(kernel: ca.Function, n: int, width: int) -> str | None:
+    """The C body of ``kernel.map(n)`` on ``width`` lanes (inputs ``i<k>``, outputs ``o<k>``,
+    each the kernel's nonzeros for iteration 0, then 1, ...); None if the kernel is not an SX
     Function or has an operation without a lane form."""
+    if width not in WIDTHS.values():
+        raise ValueError(f"width must be one of {sorted(WIDTHS.values())}, got {width!r}")
     if not kernel.is_a("SXFunction") or n < 1:
         return None
     n_in = [kernel.nnz_in(i) for i in range(kernel.n_in())]
@@ -65,7 +84,7 @@ def lane_body(kernel: ca.Function, n: int) -> str | None:
                 return None
             lines.append(f"w{out[0]} = z + {value!r};")
         elif op == ca.OP_INPUT:
-            lines.append(f"for (l = 0; l < 8; ++l) w{out[0]}[l] = i{args[0]}[at[l] * "
+            lines.append(f"for (l = 0; l < {width}; ++l) w{out[0]}[l] = i{args[0]}[at[l] * "
                          f"{n_in[args[0]]} + {args[1]}];")
         elif op == ca.OP_OUTPUT:
             lines.append(f"for (l = 0; l < left; ++l) o{out[0]}[(k + l) * {n_out[out[0]]} + "
@@ -81,25 +100,28 @@ def lane_body(kernel: ca.Function, n: int) -> str | None:
             return None
     work = ", ".join(f"w{i}" for i in range(kernel.sz_w()))
     return "\n".join([
+        f"#undef TL_WIDTH\n#define TL_WIDTH {width}",
         _PRELUDE,
         f"tl_vd z = {{0}}, t, {work};",
-        "int k, l, left, at[8];",
+        f"int k, l, left, at[{width}];",
         "(void) t;",
-        f"for (k = 0; k < {n}; k += 8) {{",
-        f"left = {n} - k < 8 ? {n} - k : 8;",
-        "for (l = 0; l < 8; ++l) at[l] = k + (l < left ? l : left - 1);",
+        f"for (k = 0; k < {n}; k += {width}) {{",
+        f"left = {n} - k < {width} ? {n} - k : {width};",
+        f"for (l = 0; l < {width}; ++l) at[l] = k + (l < left ? l : left - 1);",
         *lines,
         "}"])
 
 
-def lane_map(kernel: ca.Function, n: int) -> ca.Function | None:
-    """A Function equal to ``kernel.map(n)`` whose generated C evaluates eight iterations at
-    once (see the module docstring); None when :func:`lane_body` has no lane form."""
-    body = lane_body(kernel, n)
+def lane_map(kernel: ca.Function, n: int, width: int | None = None) -> ca.Function | None:
+    """A Function equal to ``kernel.map(n)`` whose generated C evaluates ``width`` iterations
+    at once (default :func:`lane_width`; see the module docstring); None when
+    :func:`lane_body` has no lane form."""
+    width = lane_width() if width is None else width
+    body = lane_body(kernel, n, width)
     if body is None:
         return None
     mapped = kernel.map(n)
-    return ca.Function.jit(f"lanes{n}_{kernel.name()}", body,
+    return ca.Function.jit(f"lanes{width}x{n}_{kernel.name()}", body,
                            [f"i{i}" for i in range(kernel.n_in())],
                            [f"o{i}" for i in range(kernel.n_out())],
                            [mapped.sparsity_in(i) for i in range(kernel.n_in())],

@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+import re
 import shutil
 import subprocess
 import sys
@@ -57,7 +58,12 @@ FAST_FLAGS = ("-O3", "--param=max-combine-insns=2", "-ffinite-math-only", "-fno-
               "-fno-math-errno", "-fno-semantic-interposition", "-fno-plt", "-ffp-contract=off",
               *vector_flags())
 PORTABLE_FLAGS = ("-O2", "-ffp-contract=off")  # fused multiply-adds are gcc's default on aarch64
-DERIVATIVE_FLAGS = ("-Og",)  # megabytes of derivative code: as fast as -O1, built in 2/3 the time
+DERIVATIVE_FLAGS = ("-O1", "-ffp-contract=off")
+"""Megabytes of derivative code: -O1 builds in a fraction of -O2's time, and with CasADi's
+helpers raised to -O3 (:func:`optimised_helpers`) it runs faster than -O2 does."""
+HELPER_LEVEL = "O3"
+"""Optimisation level of CasADi's runtime helpers in builds at -Og or -O1."""
+_HELPER = re.compile(r"^(?:void|casadi_real|casadi_int|int) casadi_\w+\(", re.MULTILINE)
 
 CASADI_LOCK = threading.RLock()
 """Held in this process while CasADi builds, generates code from or loads a Function, and while
@@ -187,6 +193,21 @@ def _load(names: list[str], lib: Path) -> list[ca.Function] | None:
         return None
 
 
+def optimised_helpers(code: str, level: str = HELPER_LEVEL) -> str:
+    """``code`` with CasADi's runtime helpers (``casadi_mtimes``, ``casadi_copy``, ...: short
+    loops that derivative code calls thousands of times per evaluation, at the top of the
+    generated file) compiled at ``-<level>`` whatever the file's flags, by ``#pragma GCC
+    optimize`` around them; unchanged where they are not found. The bits are the same: no
+    level reorders floating-point operations, and the flags keep fused multiply-adds out."""
+    first = _HELPER.search(code)
+    end = code.find("\nstatic ", first.start()) if first else -1
+    if end < 0:
+        return code
+    return "".join([code[:first.start()], "#pragma GCC push_options\n",
+                    f'#pragma GCC optimize ("{level}")\n', code[first.start():end],
+                    "\n#pragma GCC pop_options", code[end:]])
+
+
 def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS,
                      fallback: ca.Function | None = None) -> ca.Function:
     """``fn`` as a compiled external Function, or ``fallback`` (default ``fn`` itself, on the
@@ -224,6 +245,8 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
         for fn in fns:
             gen.add(fn)
         code = Path(gen.generate(tmp + os.sep)).read_text()
+    if {"-Og", "-O1"} & set(flags):
+        code = optimised_helpers(code)
 
     def load(lib: Path) -> list[ca.Function] | None:
         with CASADI_LOCK:
@@ -292,7 +315,7 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
     return None, error
 
 
-SECONDS_PER_MB = {"-O3": 40.0, "-O2": 30.0, "-O1": 15.0, "-Og": 7.0}
+SECONDS_PER_MB = {"-O3": 40.0, "-O2": 30.0, "-O1": 8.5, "-Og": 7.0}
 """gcc's time per MB of generated C on one core of an x86-64 server, by optimisation level
 (the scenario evaluators at -O3, IPOPT's derivatives at -Og; other code builds faster)."""
 ANNOUNCE_SECONDS = 5.0  # builds expected to take longer are announced on stderr

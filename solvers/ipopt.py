@@ -13,6 +13,7 @@ import contextlib
 import io
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 
 import casadi as ca
@@ -22,7 +23,7 @@ from problems.problem import Problem
 from solvers.feasibility import best_index, violation
 from solvers.result import Result, judge
 from trajopt import checks as opt
-from trajopt.codegen import CASADI_LOCK, DERIVATIVE_FLAGS, compile_functions
+from trajopt.codegen import CASADI_LOCK, DERIVATIVE_FLAGS, HESSIAN_FLAGS, compile_functions
 
 
 @dataclass(frozen=True)
@@ -162,7 +163,7 @@ class Ipopt:
                 casadis = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, settings)
             derivatives = [own[option] if option in own else casadis.get_function(name)
                            for option, name in needed]
-        built = compile_functions(derivatives, DERIVATIVE_FLAGS) if o.compiled else derivatives
+        built = _compiled(derivatives, o.hessian == "exact") if o.compiled else derivatives
         compiled = dict(zip([option for option, _ in needed], built, strict=True))
         with CASADI_LOCK:
             solver = ca.nlpsol(f"ipopt_{key}", "ipopt", oracle, {**settings, **compiled})
@@ -228,6 +229,19 @@ class Ipopt:
                 "derivative_time": sum(stats.get(f"t_wall_{k}", 0.0) for k in DERIVATIVE_NAMES),
                 "trace_f": np.asarray(trace.get("obj", []), dtype=float),
                 "trace_inf_pr": np.asarray(trace.get("inf_pr", []), dtype=float)}
+
+
+def _compiled(derivatives: list[ca.Function], hessian: bool) -> list[ca.Function]:
+    """The derivative Functions compiled; with ``hessian`` the last is the Hessian, the larger
+    part of the code, which builds in a library of its own at :data:`HESSIAN_FLAGS` beside
+    the others' (the kernels they share are compiled twice, for a shorter wait on a new
+    robot)."""
+    if not hessian:
+        return compile_functions(derivatives, DERIVATIVE_FLAGS)
+    with ThreadPoolExecutor(1, thread_name_prefix="compile the Hessian") as pool:
+        last = pool.submit(compile_functions, derivatives[-1:], HESSIAN_FLAGS)
+        rest = compile_functions(derivatives[:-1], DERIVATIVE_FLAGS) if derivatives[:-1] else []
+        return rest + last.result()
 
 
 def check_ipopt_options(options: dict) -> None:

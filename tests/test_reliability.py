@@ -148,6 +148,36 @@ def test_functions_sharing_a_kernel_are_compiled_into_one_library(tmp_path, monk
                                [[2 - np.sin(a) * b, np.cos(a)], [np.cos(a), 0.0]], rtol=1e-14)
 
 
+def test_helpers_raised_to_o3_give_the_bits_of_the_plain_build(tmp_path, monkeypatch, rng):
+    """Derivative builds put CasADi's runtime helpers at -O3 (optimised_helpers): a Function
+    of sparse and dense products, copies and sums, built at DERIVATIVE_FLAGS with and without
+    the pragma, gives the same bits at random points."""
+    import casadi as ca
+
+    from trajopt import codegen
+    if codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("TRAJOPT_CACHE", str(tmp_path))
+    a, b = ca.MX.sym("a", ca.Sparsity.banded(40, 3)), ca.MX.sym("b", 40, 7)
+    f = ca.Function("helper_probe", [a, b], [ca.mtimes(a, b), ca.mtimes(b.T, ca.mtimes(a, b)),
+                                             ca.sum1(ca.fabs(b)) + ca.dot(b, b)])
+    gen = ca.CodeGenerator("helper_probe.c", {"with_header": False})
+    gen.add(f)
+    code = Path(gen.generate(str(tmp_path) + os.sep)).read_text()
+    raised = codegen.optimised_helpers(code)
+    assert raised.count('#pragma GCC optimize ("O3")') == 1 and "casadi_mtimes(" in raised
+    assert codegen.optimised_helpers("int main(void) { return 0; }\n").startswith("int main")
+    load = lambda lib: ca.external("helper_probe", str(lib))  # noqa: E731
+    plain, _ = codegen.build_library("helper_probe", code, codegen.DERIVATIVE_FLAGS, load)
+    fast, _ = codegen.build_library("helper_probe", raised, codegen.DERIVATIVE_FLAGS, load)
+    assert plain is not None and fast is not None
+    for _ in range(5):
+        args = [rng.normal(size=(40, 40)) * np.array(ca.DM(a.sparsity(), 1)),
+                rng.normal(size=(40, 7))]
+        for x, y in zip(plain(*args), fast(*args), strict=True):
+            np.testing.assert_array_equal(np.array(x), np.array(y))
+
+
 # -- sweeps: faults, locks, damaged files ---------------------------------------------------------
 
 

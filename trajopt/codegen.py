@@ -61,6 +61,9 @@ PORTABLE_FLAGS = ("-O2", "-ffp-contract=off")  # fused multiply-adds are gcc's d
 DERIVATIVE_FLAGS = ("-O1", "-ffp-contract=off")
 """Megabytes of derivative code: -O1 builds in a fraction of -O2's time, and with CasADi's
 helpers raised to -O3 (:func:`optimised_helpers`) it runs faster than -O2 does."""
+HESSIAN_FLAGS = ("-Og", "-ffp-contract=off")
+"""IPOPT's Hessian, the largest library and the longest build for a new robot: -Og builds in
+4/5 of -O1's time, for calls a tenth slower."""
 HELPER_LEVEL = "O3"
 """Optimisation level of CasADi's runtime helpers in builds at -Og or -O1."""
 _HELPER = re.compile(r"^(?:void|casadi_real|casadi_int|int) casadi_\w+\(", re.MULTILINE)

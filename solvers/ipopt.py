@@ -13,7 +13,6 @@ import contextlib
 import io
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 
 import casadi as ca
@@ -23,7 +22,13 @@ from problems.problem import Problem
 from solvers.feasibility import best_index, violation
 from solvers.result import Result, judge
 from trajopt import checks as opt
-from trajopt.codegen import CASADI_LOCK, DERIVATIVE_FLAGS, HESSIAN_FLAGS, compile_functions
+from trajopt.codegen import (
+    CASADI_LOCK,
+    DERIVATIVE_FLAGS,
+    HESSIAN_FLAGS,
+    compile_functions,
+    compile_side_by_side,
+)
 
 
 @dataclass(frozen=True)
@@ -89,9 +94,10 @@ class Ipopt:
     the whole box); feasibility_tol [1e-6] (for the result's ``feasible``);
     print_level [0]; compiled [True] (the gradient, constraint Jacobian and Lagrangian Hessian
     that IPOPT calls, the problem's own where its NLP has them (a scenario's, by the chain rule
-    through its kernels: :mod:`problems.derivatives`), are generated as C into one library,
-    built once per robot and structure of the task at -Og and cached on disk: the task's
-    numbers are its parameters, so a new goal compiles nothing);
+    through its kernels: :mod:`problems.derivatives`), are generated as C into two libraries
+    built side by side, the Hessian's at -Og and the others' at -O1, once per robot and
+    structure of the task, and cached on disk: the task's numbers are its parameters, so a
+    new goal compiles nothing);
     ipopt_options [None] (more IPOPT options, passed through).
     """
 
@@ -236,12 +242,11 @@ def _compiled(derivatives: list[ca.Function], hessian: bool) -> list[ca.Function
     part of the code, which builds in a library of its own at :data:`HESSIAN_FLAGS` beside
     the others' (the kernels they share are compiled twice, for a shorter wait on a new
     robot)."""
-    if not hessian:
-        return compile_functions(derivatives, DERIVATIVE_FLAGS)
-    with ThreadPoolExecutor(1, thread_name_prefix="compile the Hessian") as pool:
-        last = pool.submit(compile_functions, derivatives[-1:], HESSIAN_FLAGS)
-        rest = compile_functions(derivatives[:-1], DERIVATIVE_FLAGS) if derivatives[:-1] else []
-        return rest + last.result()
+    if not hessian or len(derivatives) < 2:
+        return compile_functions(derivatives, HESSIAN_FLAGS if hessian else DERIVATIVE_FLAGS)
+    first, last = compile_side_by_side([(derivatives[:-1], DERIVATIVE_FLAGS),
+                                        (derivatives[-1:], HESSIAN_FLAGS)])
+    return first + last
 
 
 def check_ipopt_options(options: dict) -> None:

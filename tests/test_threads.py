@@ -96,3 +96,25 @@ def test_one_ipopt_object_on_four_threads_gives_the_serial_results():
     for k, (r,) in enumerate(got):
         np.testing.assert_array_equal(r.x, alone[k].x)
         assert (r.status, r.nit, r.nfev) == (alone[k].status, alone[k].nit, alone[k].nfev)
+
+
+def test_ipopt_prepares_its_libraries_side_by_side_under_casadis_lock():
+    """A sweep prepares IPOPT while it holds CasADi's lock (experiments.runs.prepare): the
+    derivative libraries that build side by side must not wait for it in another thread."""
+    from trajopt.codegen import CASADI_LOCK
+    p = problems.get("single_arm_reach")
+    errors: list[BaseException] = []
+
+    def prepare() -> None:
+        try:
+            with CASADI_LOCK:
+                Ipopt().prepare(p)
+        except BaseException as error:  # noqa: BLE001 (reported below)
+            errors.append(error)
+
+    worker = threading.Thread(target=prepare, daemon=True)
+    worker.start()
+    worker.join(300)
+    assert not worker.is_alive(), "Ipopt.prepare under CASADI_LOCK did not finish"
+    assert not errors, errors
+    assert Ipopt().solve(p).success

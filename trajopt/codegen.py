@@ -39,6 +39,7 @@ import threading
 import warnings
 import weakref
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TypeVar
 
@@ -241,6 +242,43 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
         warnings.warn("no C compiler found; CasADi functions run on the virtual machine "
                       "(slower)", RuntimeWarning, stacklevel=2)
         return fallen_back
+    names, name, code = _source(fns, flags)
+    loaded, error = build_library(name, code, flags, _loader(names))
+    if loaded is not None:
+        return loaded
+    instead = "the virtual machine" if fallbacks is None else "the fallback"
+    warnings.warn(f"compiling {name} failed, using {instead}: {error}", RuntimeWarning,
+                  stacklevel=2)
+    return fallen_back
+
+
+def compile_side_by_side(groups: list[tuple[list[ca.Function], tuple[str, ...]]]
+                         ) -> list[list[ca.Function]]:
+    """:func:`compile_functions` of each (functions, flags) group, a library each, with gcc
+    building them all at once. The C is generated and the libraries load in this thread, so a
+    caller that holds :data:`CASADI_LOCK` waits for no thread that needs it; the other
+    threads only run gcc. A library that does not build or load takes
+    :func:`compile_functions`' own path (portable flags, then the VM with a warning)."""
+    if find_compiler() is None or len(groups) < 2:
+        return [compile_functions(fns, flags) for fns, flags in groups]
+    sources = [_source(fns, flags) for fns, flags in groups]
+
+    def build(source: tuple[list[str], str, str], flags: tuple[str, ...]) -> Path | None:
+        return build_library(source[1], source[2], flags, lambda lib: lib)[0]
+
+    with ThreadPoolExecutor(len(groups), thread_name_prefix="gcc") as pool:
+        libs = list(pool.map(build, sources, [flags for _, flags in groups]))
+    out = []
+    for (fns, flags), (names, _, _), lib in zip(groups, sources, libs, strict=True):
+        loaded = None if lib is None else _loader(names)(lib)
+        out.append(loaded if loaded is not None else compile_functions(fns, flags))
+    return out
+
+
+def _source(fns: list[ca.Function], flags: tuple[str, ...]) -> tuple[list[str], str, str]:
+    """(the functions' names, the library's name, its C), generated under
+    :data:`CASADI_LOCK`; CasADi's helpers raised to :data:`HELPER_LEVEL` in builds at -Og or
+    -O1."""
     names = [fn.name() for fn in fns]
     name = "_".join(names)
     with CASADI_LOCK, tempfile.TemporaryDirectory() as tmp:
@@ -250,7 +288,12 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
         code = Path(gen.generate(tmp + os.sep)).read_text()
     if {"-Og", "-O1"} & set(flags):
         code = optimised_helpers(code)
+    return names, name, code
 
+
+def _loader(names: list[str]) -> Callable[[Path], list[ca.Function] | None]:
+    """Loads the named functions from a library under :data:`CASADI_LOCK` and remembers
+    their library (:func:`library_of`)."""
     def load(lib: Path) -> list[ca.Function] | None:
         with CASADI_LOCK:
             loaded = _load(names, lib)
@@ -258,13 +301,7 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
                 _LIBRARIES[fn] = lib
         return loaded
 
-    loaded, error = build_library(name, code, flags, load)
-    if loaded is not None:
-        return loaded
-    instead = "the virtual machine" if fallbacks is None else "the fallback"
-    warnings.warn(f"compiling {name} failed, using {instead}: {error}", RuntimeWarning,
-                  stacklevel=2)
-    return fallen_back
+    return load
 
 
 def build_library(name: str, code: str, flags: tuple[str, ...],

@@ -11,9 +11,10 @@ checked equal first (to 1e-9). Prints rollouts/s for each (the best of five wind
 taking turns), the ratio of the compiled path to the loop, then the accuracy of the default
 options on the batch's first points: the final base attitude against a converged reference (the
 same scheme at 400 steps) and an independent solve_ivp replay (Pinocchio's twists, rtol 1e-12),
-and the relative error of Φ_int against the 400-step reference. Ends with ``speedup: <n>x``.
+and the relative error of Φ_int against the 400-step reference; then the final attitude error at
+N and 2N on points drawn uniformly from the box. Ends with ``speedup: <n>x``.
 
-    python -m experiments.bench_problems [--batch 40] [--seconds 3]
+    python -m experiments.bench_problems [--batch 40] [--seconds 3] [--box-points 60]
 """
 
 from __future__ import annotations
@@ -77,6 +78,24 @@ def accuracy(p: problems.ScenarioProblem, X: np.ndarray) -> dict[str, float]:
     return out
 
 
+def box_accuracy(p: problems.ScenarioProblem, points: int, seed: int) -> dict[int, np.ndarray]:
+    """Final base attitude errors (rad) against REFERENCE_STEPS on ``points`` points drawn
+    uniformly from the box (joint paths that reverse several times), at the problem's N and
+    at 2N, by N."""
+    rng = np.random.default_rng(seed)
+    cps = [p.transcription.bezier.control_points(rng.uniform(p.lower, p.upper))
+           for _ in range(points)]
+
+    def finals(steps: int) -> list[np.ndarray]:
+        fn = Rollout(p.transcription.model, p.options.degree, steps).function
+        return [np.array(fn(cp)[2][:, -1]).ravel() for cp in cps]
+
+    reference = finals(REFERENCE_STEPS)
+    return {n: np.array([rotation_angle(q, r) for q, r in zip(finals(n), reference,
+                                                              strict=True)])
+            for n in (p.options.steps, 2 * p.options.steps)}
+
+
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="points per evaluate call")
@@ -85,10 +104,13 @@ def main(argv: list[str] | None = None) -> float:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--accuracy-points", type=int, default=5,
                         help="points of the batch whose accuracy is checked")
+    parser.add_argument("--box-points", type=int, default=60,
+                        help="points drawn uniformly from the box for the accuracy at N and 2N")
     args = parser.parse_args(argv)
-    if args.batch < 1 or args.seconds <= 0 or not 1 <= args.accuracy_points <= args.batch:
-        parser.error("--batch must be >= 1, --seconds > 0 and 1 <= --accuracy-points <= "
-                     "--batch")
+    if args.batch < 1 or args.seconds <= 0 or not 1 <= args.accuracy_points <= args.batch \
+            or args.box_points < 0:
+        parser.error("--batch must be >= 1, --seconds > 0, 1 <= --accuracy-points <= "
+                     "--batch and --box-points >= 0")
 
     fast = problems.get("dual_arm_reach")
     vm = problems.get("dual_arm_reach", compiled=False)
@@ -139,6 +161,11 @@ def main(argv: list[str] | None = None) -> float:
           f"final attitude error {errors['converged']:.1e} rad against N = "
           f"{REFERENCE_STEPS}, {errors['solve_ivp']:.1e} rad against solve_ivp; "
           f"Φ_int relative error {errors['phi_int']:.1e}")
+    if args.box_points:
+        for steps, err in box_accuracy(fast, args.box_points, args.seed + 1).items():
+            print(f"N = {steps} on {args.box_points} uniform points of the box: final attitude "
+                  f"error median {np.median(err):.1e}, largest {err.max():.1e} rad against "
+                  f"N = {REFERENCE_STEPS}")
     return report(measured, label, baseline)
 
 

@@ -244,8 +244,8 @@ def _compiled(derivatives: list[ca.Function], hessian: bool) -> list[ca.Function
     robot)."""
     if not hessian or len(derivatives) < 2:
         return compile_functions(derivatives, HESSIAN_FLAGS if hessian else DERIVATIVE_FLAGS)
-    first, last = compile_side_by_side([(derivatives[:-1], DERIVATIVE_FLAGS),
-                                        (derivatives[-1:], HESSIAN_FLAGS)])
+    last, first = compile_side_by_side([(derivatives[-1:], HESSIAN_FLAGS),
+                                        (derivatives[:-1], DERIVATIVE_FLAGS)])
     return first + last
 
 

@@ -255,19 +255,20 @@ def compile_functions(fns: list[ca.Function], flags: tuple[str, ...] = FAST_FLAG
 def compile_side_by_side(groups: list[tuple[list[ca.Function], tuple[str, ...]]]
                          ) -> list[list[ca.Function]]:
     """:func:`compile_functions` of each (functions, flags) group, a library each, with gcc
-    building them all at once. The C is generated and the libraries load in this thread, so a
-    caller that holds :data:`CASADI_LOCK` waits for no thread that needs it; the other
-    threads only run gcc. A library that does not build or load takes
-    :func:`compile_functions`' own path (portable flags, then the VM with a warning)."""
+    building them all at once (the longest build best first: each starts as soon as its C is
+    written). The C is generated and the libraries load in this thread, so a caller that
+    holds :data:`CASADI_LOCK` waits for no thread that needs it; the other threads only run
+    gcc. A library that does not build or load takes :func:`compile_functions`' own path
+    (portable flags, then the VM with a warning)."""
     if find_compiler() is None or len(groups) < 2:
         return [compile_functions(fns, flags) for fns, flags in groups]
-    sources = [_source(fns, flags) for fns, flags in groups]
-
-    def build(source: tuple[list[str], str, str], flags: tuple[str, ...]) -> Path | None:
-        return build_library(source[1], source[2], flags, lambda lib: lib)[0]
-
+    sources, builds = [], []
     with ThreadPoolExecutor(len(groups), thread_name_prefix="gcc") as pool:
-        libs = list(pool.map(build, sources, [flags for _, flags in groups]))
+        for fns, flags in groups:  # each gcc starts as soon as its C is written
+            sources.append(_source(fns, flags))
+            _, name, code = sources[-1]
+            builds.append(pool.submit(build_library, name, code, flags, lambda lib: lib))
+        libs = [b.result()[0] for b in builds]
     out = []
     for (fns, flags), (names, _, _), lib in zip(groups, sources, libs, strict=True):
         loaded = None if lib is None else _loader(names)(lib)

@@ -61,7 +61,7 @@ FAST_FLAGS = ("-O3", "--param=max-combine-insns=2", "-ffinite-math-only", "-fno-
 PORTABLE_FLAGS = ("-O2", "-ffp-contract=off")  # fused multiply-adds are gcc's default on aarch64
 DERIVATIVE_FLAGS = ("-O1", "-ffp-contract=off")
 """Megabytes of derivative code: -O1 builds in a fraction of -O2's time, and with CasADi's
-helpers raised to -O3 (:func:`optimised_helpers`) it runs faster than -O2 does."""
+helpers raised to -O3 (:func:`optimised_helpers`) it runs as fast as -O2."""
 HESSIAN_FLAGS = ("-Og", "-ffp-contract=off")
 """IPOPT's Hessian, the largest library and the longest build for a new robot: -Og builds in
 4/5 of -O1's time, for calls a tenth slower."""
@@ -358,7 +358,8 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
 
 SECONDS_PER_MB = {"-O3": 40.0, "-O2": 30.0, "-O1": 8.5, "-Og": 7.0}
 """gcc's time per MB of generated C on one core of an x86-64 server, by optimisation level
-(the scenario evaluators at -O3, IPOPT's derivatives at -Og; other code builds faster)."""
+(the scenario evaluators at -O3, IPOPT's Hessians at -Og, the other derivatives at -O1;
+other code builds faster)."""
 ANNOUNCE_SECONDS = 5.0  # builds expected to take longer are announced on stderr
 
 

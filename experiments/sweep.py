@@ -186,6 +186,27 @@ def _sigterm_interrupts() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+@contextmanager
+def _signals_held(reraise: bool = True) -> Iterator[list[int]]:
+    """SIGINT and SIGTERM held while files are written (main thread only), and with
+    ``reraise`` raised as KeyboardInterrupt or :class:`Terminated` once they are complete (an
+    interrupt inside numpy's zip writer left the zip half closed, and its ValueError then took
+    the place of the interrupt); yields the signals caught."""
+    caught: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield caught
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if caught and reraise:
+        raise Terminated if caught[0] == signal.SIGTERM else KeyboardInterrupt
+
+
 def sweep(experiment: Experiment, out: Path, jobs: int | None = None,
           scheduler: str | None = None, progress: bool = True,
           solvers: list[str] | None = None) -> Outcome:
@@ -237,7 +258,8 @@ def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
 
     def keep(record: dict, arrays: dict) -> None:
         record = {**record, "code": code, "config_digest": experiment.digest}
-        runs.store(run_dir, record, arrays)
+        with _signals_held():
+            runs.store(run_dir, record, arrays)
         if record["state"] == "done":
             outcome.done += 1
         else:
@@ -259,11 +281,15 @@ def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
         outcome.signal = "SIGTERM" if isinstance(stop, Terminated) else "SIGINT"
     finally:
         bar.close()
-        session.update(finished=runs.now(), done=outcome.done, failed=len(outcome.failed),
-                       interrupted=outcome.interrupted, signal=outcome.signal)
-        manifest = runs.read_json(run_dir / "manifest.json")
-        manifest["sessions"].append(session)
-        runs.write_json(run_dir / "manifest.json", manifest)
+        with _signals_held(reraise=False) as caught:  # the session's record, whole
+            session.update(finished=runs.now(), done=outcome.done, failed=len(outcome.failed),
+                           interrupted=outcome.interrupted, signal=outcome.signal)
+            manifest = runs.read_json(run_dir / "manifest.json")
+            manifest["sessions"].append(session)
+            runs.write_json(run_dir / "manifest.json", manifest)
+        if caught and not outcome.interrupted:  # a signal at the very end: the sweep is done
+            outcome.interrupted = True
+            outcome.signal = "SIGTERM" if caught[0] == signal.SIGTERM else "SIGINT"
     return outcome
 
 

@@ -446,6 +446,25 @@ def _snapshot(run_dir: Path) -> dict[str, tuple[int, str]]:
             for i, r in runs.finished(run_dir).items()}
 
 
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_while_a_run_is_written_stops_the_sweep_once_its_files_are_whole(tmp_path, sig):
+    """A SIGTERM inside numpy's zip writer left the NPZ half closed, and the sweep then ended
+    on the zip's ValueError (exit 2, not 143): the signal is held until the run is stored."""
+    stored = False
+    with sweep._sigterm_interrupts():
+        expected = sweep.Terminated if sig == signal.SIGTERM else KeyboardInterrupt
+        with pytest.raises(expected):
+            with sweep._signals_held():
+                os.kill(os.getpid(), sig)
+                time.sleep(0.05)  # the handler has run: nothing is raised inside
+                runs.store(tmp_path, {"id": "r0", "state": "done"}, {"x": np.arange(3.0)})
+                stored = True
+    assert stored
+    with np.load(tmp_path / "runs" / "r0.npz") as arrays:
+        np.testing.assert_array_equal(arrays["x"], [0.0, 1.0, 2.0])
+    assert runs.read_json(tmp_path / "runs" / "r0.json")["id"] == "r0"
+
+
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
 def test_killed_sweep_leaves_no_worker_and_loses_no_run(tmp_path, sig):

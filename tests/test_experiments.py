@@ -181,7 +181,6 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert (again.skipped, again.done, again.failed) == (1, 0, [bad.id])  # retried, still fails
 
 
-
 def test_a_sweep_of_some_solvers_redoes_their_runs_only(tmp_path):
     """``solvers``: the runs of those labels are done (again, where their arrays were dropped,
     as in results/); the other records stay untouched and the tables use them all."""
@@ -200,6 +199,7 @@ def test_a_sweep_of_some_solvers_redoes_their_runs_only(tmp_path):
     assert {r["id"] for r in runs.checked_records(run_dir)[0]} == {a.id, b.id}
     with pytest.raises(ValueError, match="'PSO-paper' is not a solver label.*PSO, other"):
         sweep.sweep(experiment, tmp_path, jobs=1, progress=False, solvers=["PSO-paper"])
+
 
 def test_unfinished_or_corrupt_run_files_do_not_count_as_finished(tmp_path):
     spec = RunSpec("planar_reach", {}, "PSO", "ConstrainedPSO", {"max_iterations": 3}, 0)

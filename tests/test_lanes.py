@@ -127,7 +127,7 @@ def test_every_scenarios_kernels_have_a_lane_form(name):
     assert obstacles is None or lane_map(obstacles.kernel, 3) is not None
 
 
-@pytest.mark.parametrize("width", sorted(lanes.WIDTHS.values()))
+@pytest.mark.parametrize("width", WIDTHS)
 def test_lanes_header_builds_without_warnings_and_matches_libm(tmp_path, width):
     """trajopt/lanes.h with a driver of its own, -Wall -Wextra -Werror: sin and cos within
     1 ulp of libm, fmin, fmax, fabs and sqrt bit for bit (NaN operands included)."""

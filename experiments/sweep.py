@@ -288,8 +288,7 @@ def _sweep(experiment: Experiment, out: Path, jobs: int, scheduler: str | None,
             manifest["sessions"].append(session)
             runs.write_json(run_dir / "manifest.json", manifest)
         if caught and not outcome.interrupted:  # a signal at the very end: the sweep is done
-            outcome.interrupted = True
-            outcome.signal = "SIGTERM" if caught[0] == signal.SIGTERM else "SIGINT"
+            outcome.interrupted, outcome.signal = True, signal.Signals(caught[0]).name
     return outcome
 
 

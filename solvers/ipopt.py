@@ -242,8 +242,8 @@ def _compiled(derivatives: list[ca.Function], hessian: bool) -> list[ca.Function
     part of the code, which builds in a library of its own at :data:`HESSIAN_FLAGS` beside
     the others' (the kernels they share are compiled twice, for a shorter wait on a new
     robot)."""
-    if not hessian or len(derivatives) < 2:
-        return compile_functions(derivatives, HESSIAN_FLAGS if hessian else DERIVATIVE_FLAGS)
+    if not hessian:
+        return compile_functions(derivatives, DERIVATIVE_FLAGS)
     last, first = compile_side_by_side([(derivatives[-1:], HESSIAN_FLAGS),
                                         (derivatives[:-1], DERIVATIVE_FLAGS)])
     return first + last

@@ -1,0 +1,88 @@
+"""Symmetric eigendecomposition with the same bits on every x86-64 (``symmetric.c``).
+
+LAPACK's ``dsyevd`` (numpy's ``eigh``) runs on the BLAS kernels that OpenBLAS picks for the
+processor, whose sums are ordered differently: its last bits, and every iterate of a solver that
+uses them, would follow the machine. ``symmetric.c`` is EISPACK's tred2/tql2 in scalar C built
+without contraction, whose arithmetic IEEE 754 rounds exactly. Without a C compiler
+numpy's ``eigh`` stands in (with a warning, once), with the processor's bits.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from trajopt.codegen import build_library
+
+FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
+
+
+@functools.cache
+def _library() -> ctypes.CDLL | None:
+    """The library (built once into the kernel cache); None when it cannot be built."""
+    here = Path(__file__).parent
+    library, _ = build_library("trajopt_symmetric", (here / "symmetric.c").read_text(), FLAGS,
+                               _open, {"symmetric.h": (here / "symmetric.h").read_text()})
+    if library is not None:
+        p, i32 = ctypes.c_void_p, ctypes.c_int
+        library.ts_eigen.argtypes = [i32, p, p, p]
+        library.ts_absolute.argtypes = [i32, p, ctypes.c_double, p]
+        library.ts_eigen.restype = library.ts_absolute.restype = i32
+    return library
+
+
+def _open(path: Path) -> ctypes.CDLL | None:
+    try:
+        return ctypes.CDLL(str(path))
+    except OSError:
+        return None
+
+
+@functools.cache
+def _warn_fallback() -> None:
+    warnings.warn("no C compiler: symmetric eigendecompositions use numpy's eigh, whose last "
+                  "bits follow the processor's BLAS kernels", RuntimeWarning, stacklevel=3)
+
+
+def _square(a: np.ndarray, name: str) -> np.ndarray:
+    a = np.array(a, dtype=float, order="C")  # a copy: the C code works in place
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise ValueError(f"{name} must be a square matrix, got shape {a.shape}")
+    return a
+
+
+def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (unsorted) and orthonormal eigenvectors (columns) of the symmetric matrix
+    ``a`` (only its lower triangle is read by the reduction, as LAPACK's ``'L'``); NaN
+    everywhere if ``a`` holds a NaN or an infinity."""
+    v = _square(a, "a")
+    n = v.shape[0]
+    lib = _library()
+    if lib is None:
+        _warn_fallback()
+        return np.linalg.eigh(v)
+    d, e = np.empty(n), np.empty(n)
+    lib.ts_eigen(n, v.ctypes.data, d.ctypes.data, e.ctypes.data)
+    return d, v
+
+
+def absolute(a: np.ndarray, floor: float) -> np.ndarray:
+    """``a`` (symmetric) with its eigenvalues λ replaced by max(|λ|, floor · max(1, max |λ|)):
+    the same eigenvectors, positive definite (Greenstadt's modification of a Newton step's
+    Hessian). NaN everywhere if ``a`` holds a NaN or an infinity."""
+    m = _square(a, "a")
+    n = m.shape[0]
+    lib = _library()
+    if lib is None:
+        _warn_fallback()
+        w, v = np.linalg.eigh(m)
+        w = np.abs(w)
+        w = np.maximum(w, floor * max(1.0, w.max(initial=0.0)))
+        return (v * w) @ v.T
+    work = np.empty(2 * n + n * n)
+    lib.ts_absolute(n, m.ctypes.data, float(floor), work.ctypes.data)
+    return m

@@ -21,6 +21,7 @@ import numpy as np
 from problems.derivatives import HessianParts
 from problems.problem import Problem
 from solvers.feasibility import best_index, violation
+from solvers.modified_hessian import ModifiedHessian
 from solvers.result import Result, judge
 from trajopt import checks as opt
 from trajopt.codegen import (
@@ -56,7 +57,7 @@ class IpoptOptions:
         return cls(**opt.merge("Ipopt", DEFAULTS, given))
 
     def __post_init__(self) -> None:
-        opt.choice("hessian", self.hessian, ("limited-memory", "exact"))
+        opt.choice("hessian", self.hessian, HESSIANS)
         opt.integer("max_iterations", self.max_iterations, 1)
         opt.number("tol", self.tol)
         opt.number("constr_viol_tol", self.constr_viol_tol)
@@ -72,6 +73,9 @@ class IpoptOptions:
             check_ipopt_options(self.ipopt_options)
 
 
+HESSIANS = ("exact", "modified", "limited-memory")
+"""The ``hessian`` option's values: the exact Lagrangian Hessian, the same made positive
+definite (:mod:`solvers.modified_hessian`), or IPOPT's quasi-Newton approximation."""
 DEFAULTS = {f.name: f.default for f in fields(IpoptOptions)}
 """Every option's default, by name."""
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
@@ -85,7 +89,10 @@ class Ipopt:
 
     ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
 
-    Options (defaults in brackets): hessian [``"exact"`` or ``"limited-memory"``];
+    Options (defaults in brackets): hessian [``"exact"``, with IPOPT's own inertia correction;
+    ``"modified"``: the exact Lagrangian Hessian with its eigenvalues replaced by their
+    absolute values, positive definite (:mod:`solvers.modified_hessian`: fewer iterations on
+    most tasks, other local optima); or ``"limited-memory"``];
     max_iterations [500] per start; tol [1e-4] (IPOPT's scaled NLP error: dual infeasibility
     in units of the NLP's cost, (1°)² or s, per unit of x); constr_viol_tol [1e-8] (the
     constraint rows, unscaled); max_time [None] (s, per
@@ -144,7 +151,8 @@ class Ipopt:
         # 3.4e-6 (1°)² against 1.7e-6)
         ipopt = {"max_iter": o.max_iterations, "tol": o.tol,
                  "constr_viol_tol": o.constr_viol_tol, "print_level": o.print_level,
-                 "hessian_approximation": o.hessian, "bound_relax_factor": 0.0,
+                 "hessian_approximation": "limited-memory" if o.hessian == "limited-memory"
+                 else "exact", "bound_relax_factor": 0.0,
                  "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes",
                  # MUMPS unscaled: scaling these KKT systems (a few dense columns against
                  # hundreds of clearance rows) cost more than the factorisations it eased,
@@ -159,7 +167,7 @@ class Ipopt:
         # the task's numbers are the parameters p: NLPs of one structure share their code
         settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
         needed = [(option, name) for option, name in DERIVATIVES
-                  if option != "hess_lag" or o.hessian == "exact"]
+                  if option != "hess_lag" or o.hessian != "limited-memory"]
         with CASADI_LOCK:
             nlp = problem.nlp()
             oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],
@@ -175,7 +183,10 @@ class Ipopt:
         parts = nlp.hessian_parts if "hess_lag" in names and "hess_lag" in own else None
         functions = [oracle, *derivatives]
         if o.compiled:
-            functions = _compiled(functions, o.hessian == "exact", parts)
+            functions = _compiled(functions, "hess_lag" in names, parts)
+        if o.hessian == "modified":
+            with CASADI_LOCK:
+                functions[-1] = ModifiedHessian(f"nlp_hess_modified_{key}", functions[-1])
         # f and g compiled as well (IPOPT calls them at every trial point): CasADi cannot
         # differentiate a compiled oracle, and with every derivative given it has no need
         # to, but for the multipliers of p (lam_p), which no one here reads

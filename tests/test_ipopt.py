@@ -143,10 +143,33 @@ def test_the_hessian_built_in_parts_gives_the_bits_of_one_library():
         np.testing.assert_array_equal(np.array(parts(*args)), np.array(whole(*args)))
 
 
-def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations():
+def test_the_modified_hessian_is_the_exact_one_with_absolute_eigenvalues():
+    """What IPOPT is given with ``hessian="modified"``: the upper triangle of the
+    compiled exact Hessian's V max(|Λ|, floor) Vᵀ, dense, positive definite, at random points
+    and multipliers where the exact one is indefinite."""
+    from solvers.modified_hessian import FLOOR
+    from trajopt import symmetric
     p = problems.get("single_arm_reach")
-    r = Ipopt(max_iterations=1000).solve(p)
-    assert r.status == "Solve_Succeeded" and r.nit <= 100  # 35 measured
+    nlp, rng = p.nlp(), np.random.default_rng(6)
+    exact = Ipopt().nlpsol(p)[1].get_function("nlp_hess_l")
+    modified = Ipopt(hessian="modified").nlpsol(p)[1].get_function("nlp_hess_l")
+    n = nlp.z.numel()
+    assert modified.sparsity_out(0) == ca.Sparsity.upper(n)
+    for _ in range(3):
+        args = [_random_point(nlp, rng), nlp.p_value, 1.0, rng.normal(size=nlp.g.numel())]
+        h = np.array(ca.densify(exact(*args)))
+        h = np.triu(h) + np.triu(h, 1).T
+        assert np.linalg.eigvalsh(h).min() < 0
+        m = np.array(ca.densify(modified(*args)))
+        np.testing.assert_array_equal(m, np.triu(symmetric.absolute(h, FLOOR)))
+        assert np.linalg.eigvalsh(np.triu(m) + np.triu(m, 1).T).min() > 0
+
+
+@pytest.mark.parametrize("hessian", ["exact", "modified"])
+def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations(hessian):
+    p = problems.get("single_arm_reach")
+    r = Ipopt(hessian=hessian, max_iterations=1000).solve(p)
+    assert r.status == "Solve_Succeeded" and r.nit <= 100  # 35 and 22 measured
     m = p.metrics(r.x, torques=False)
     assert m["success"]
     assert m["violation"] <= 1e-8  # IPOPT's constr_viol_tol, on every row (was 7.7e-7)

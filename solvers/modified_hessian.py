@@ -1,0 +1,64 @@
+"""IPOPT's ``"modified"`` Hessian: the exact Lagrangian Hessian with its eigenvalues replaced by
+their absolute values (Greenstadt 1967; the "saddle-free" Newton step of Dauphin et al. 2014).
+
+Where the Hessian is indefinite, IPOPT adds δ·I to it, trying larger δ until the factorised
+KKT matrix has the right inertia, and shifts every direction by the same δ. The modified matrix
+is positive definite: IPOPT factorises it once per iteration, and only the directions of
+negative curvature change (their sign), those of positive curvature keep their length. Where
+the Hessian is positive definite it is the exact one. The eigendecomposition is
+:mod:`trajopt.symmetric`'s, the same bits on every x86-64.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from trajopt import symmetric
+
+FLOOR = 1e-8
+"""Least eigenvalue, relative to max(1, the largest |eigenvalue|): the Hessian is singular
+along a valley of optima (dual_arm_reach, where Φ_int ≈ 0 on a manifold of arm motions)."""
+
+
+_ALIVE: list[ModifiedHessian] = []
+"""Every ModifiedHessian made: CasADi calls a Python Callback only while the Python object
+lives, and the nlpsol that calls it (or a Function taken from it with ``get_function``) may
+outlive the solver object that made it. One small object per NLP solver built."""
+
+
+class ModifiedHessian(ca.Callback):
+    """``hessian`` ((x, p, σ, λ) → the upper triangle of ∇²L, as IPOPT's ``hess_lag``)
+    modified by :func:`trajopt.symmetric.absolute`; its output is dense (the modification
+    fills in any structural zero). Lives as long as the process (:data:`_ALIVE`)."""
+
+    def __init__(self, name: str, hessian: ca.Function, floor: float = FLOOR) -> None:
+        ca.Callback.__init__(self)
+        self.hessian, self.floor = hessian, floor
+        self.n = hessian.size1_out(0)
+        self.upper = ca.Sparsity.upper(self.n)
+        self.construct(name, {})
+        _ALIVE.append(self)
+
+    def get_n_in(self) -> int:
+        return self.hessian.n_in()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return self.hessian.name_in(i)
+
+    def get_name_out(self, i: int) -> str:
+        return self.hessian.name_out(i)
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return self.hessian.sparsity_in(i)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self.upper
+
+    def eval(self, args: list) -> list:
+        triu = np.array(ca.densify(self.hessian.call(args)[0]))
+        full = np.triu(triu) + np.triu(triu, 1).T
+        return [ca.project(ca.DM(symmetric.absolute(full, self.floor)), self.upper)]

@@ -306,7 +306,7 @@ def preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dic
         settings = spec.solver_options if spec.solver_type == "Ipopt" else \
             spec.solver_options.get("ipopt", {}) if spec.solver_type == "Hybrid" else None
         if settings is not None and settings.get("compiled", True):
-            ipopt = {"hessian": settings.get("hessian", "exact")}
+            ipopt = {"hessian": settings.get("hessian", solvers.ipopt.DEFAULTS["hessian"])}
             if ipopt not in build[2]:
                 build[2].append(ipopt)
         build[3] = build[3] or _swarm_uses_jacobian(spec)

@@ -214,14 +214,14 @@ class BezierShooting:
         self.function, self.evaluator = self._functions(plain_map)
         self.n_con = int(self.evaluator.numel_out(1))
 
-    def _functions(self, mapped: Mapper, unrolled: bool = False
+    def _functions(self, mapped: Mapper, loops: bool = False
                    ) -> tuple[ca.Function, ca.Function]:
         """:attr:`function` and :attr:`evaluator`, with the kernels mapped by ``mapped`` and
-        the curve's samples ``unrolled`` or not (:meth:`expressions`). Named after the robot:
+        the curve's samples in ``loops`` or not (:meth:`expressions`). Named after the robot:
         the code depends on the task's structure, not its name."""
         name = identifier(self.robot.name)
         x, tf, p = ca.MX.sym("x", self.bezier.n_var), ca.MX.sym("tf"), self.parameters.symbol
-        f, g, terms = self.expressions(x, tf, mapped, unrolled=unrolled)
+        f, g, terms = self.expressions(x, tf, mapped, loops=loops)
         function = ca.Function(f"scenario_{name}", [x, tf, p], [f, g, terms], ["x", "tf", "p"],
                                ["F", "G", "terms"])
         tf_x = self.bezier.execution_time(x, self.curve)  # one t_f for the terms and the hull
@@ -235,10 +235,9 @@ class BezierShooting:
         """:attr:`evaluator` with ω_b at the Gauss nodes and the clearances at the check times
         on SIMD lanes (:mod:`trajopt.lanes`): the same expressions, for code generation
         only (no derivatives, no VM); sin and cos in those kernels within 1 ulp of the C
-        library's. Its curve samples are unrolled (the same bits): faster than CasADi's
-        sparse loop (1.1× with four lanes, 1.25× with eight), for half a second more of
-        build."""
-        return self._functions(lane_map_or_map, unrolled=True)[1]
+        library's. Its curve samples are C loops over the joints (the same bits:
+        :meth:`~trajopt.bezier.BezierJoints.sample_loops`)."""
+        return self._functions(lane_map_or_map, loops=True)[1]
 
     def jacobian_function(self) -> ca.Function:
         """(x, p) → ∂F/∂x (1, n_var) and ∂G/∂x (n_con, n_var), dense, of :attr:`evaluator`
@@ -302,18 +301,19 @@ class BezierShooting:
                                                  tf * ca.DM(tau).T, ca.repmat(motion, 1, k))
 
     def expressions(self, x: ca.MX, tf: ca.MX, mapped: Mapper = plain_map,
-                    pairwise: bool = False, unrolled: bool = False
+                    pairwise: bool = False, loops: bool = False
                     ) -> tuple[ca.MX, ca.MX, ca.MX]:
         """F (the formulation's cost), G (task rows, then clearances; no hull rows) and the
         terms (in the order of :attr:`term_names`) of x executed in tf seconds; ``mapped``
         maps the ω_b and clearance kernels (:class:`~trajopt.lanes.Mapper`); ``pairwise``
         takes the clearances pair by pair (:class:`CapsuleClearances`) instead of from
-        :attr:`clearance`; ``unrolled`` takes the curve's samples in scalar code
-        (:meth:`~trajopt.bezier.BezierJoints.sample_kernel`)."""
+        :attr:`clearance`; ``loops`` takes the curve's samples from C loops, for code that is
+        only compiled (:meth:`~trajopt.bezier.BezierJoints.sample_loops`)."""
         opts, sc, bz = self.options, self.scenario, self.bezier
         num = self.parameters.symbols
         p = bz.control_points(x, self.curve)
-        samples = bz.sample_kernel(*self.samples, unrolled=unrolled)(x, num["sample_offsets"])
+        kernel = bz.sample_loops if loops else bz.sample_kernel
+        samples = kernel(*self.samples)(x, num["sample_offsets"])
         att = self.rollout_model.attitude(p, nodes=samples[:2], mapped=mapped)
         theta_f, quat_f = p[:, -1], att["quat"][:, -1]
         _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])

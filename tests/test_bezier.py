@@ -188,17 +188,25 @@ def test_sample_kernel_gives_the_bits_of_its_scalar_expansion(end, rng):
 
 
 @pytest.mark.parametrize("end", ["rest", "velocity", "free"])
-def test_unrolled_sample_kernel_gives_the_bits_of_the_sparse_product(end, rng):
-    """The lane evaluator's samples are scalar code (SX, built at its own level): the same
-    numbers as the sparse product, bit for bit."""
+def test_sample_loops_give_the_bits_of_the_sparse_product(end, rng, tmp_path, monkeypatch):
+    """The lane evaluator's samples are C loops over the joints: compiled, the same numbers as
+    the sparse product, bit for bit (signs of zero too), at times that include τ = 0 and 1
+    (where terms drop out)."""
+    from trajopt import codegen
+    if codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("TRAJOPT_CACHE", str(tmp_path))
     bz = bezier("dasr7", end=end, tf_mode="variable")
-    samples = [(rng.uniform(0.0, 1.0, 11), 0), (rng.uniform(0.0, 1.0, 11), 1)]
+    times = np.concatenate([[0.0, 1.0], rng.uniform(0.0, 1.0, 9), [1.0]])
+    samples = [(times, 0), (times, 1), (np.linspace(0.0, 1.0, 21)[1:], 0)]
     sparse, offsets = bz.sample_kernel(*samples), bz.sample_offsets(*samples)
-    unrolled = bz.sample_kernel(*samples, unrolled=True)
-    assert unrolled.is_a("SXFunction") and unrolled.name() == "bezier_samples_unrolled"
+    loops = bz.sample_loops(*samples)
+    assert loops.name() == "bezier_samples_loops"
+    built = codegen.compile_function(loops)
+    assert built.is_a("External")
     for x in rng.uniform(bz.lower_bounds, bz.upper_bounds, (20, bz.n_var)):
-        for a, b in zip(unrolled(x, offsets), sparse(x, offsets), strict=True):
-            assert np.array_equal(np.array(a), np.array(b))
+        for a, b in zip(built(x, offsets), sparse(x, offsets), strict=True):
+            assert np.array_equal(np.array(a).view(np.uint64), np.array(b).view(np.uint64))
 
 
 def test_bad_bezier_inputs():

@@ -148,52 +148,6 @@ def test_functions_sharing_a_kernel_are_compiled_into_one_library(tmp_path, monk
                                [[2 - np.sin(a) * b, np.cos(a)], [np.cos(a), 0.0]], rtol=1e-14)
 
 
-def test_a_function_at_its_own_level_gives_the_bits_of_the_plain_build(tmp_path, monkeypatch,
-                                                                      rng):
-    """at_own_levels puts the pragmas around the named Function's definition only, and the
-    library built so gives the bits of the one built without them."""
-    import casadi as ca
-
-    from trajopt import codegen
-    if codegen.find_compiler() is None:
-        pytest.skip("no C compiler")
-    monkeypatch.setenv("TRAJOPT_CACHE", str(tmp_path))
-    u = ca.SX.sym("u", 6)
-    inner = ca.Function("level_probe_inner", [u], [ca.sin(u) * u[0] + ca.cumsum(u) / 3])
-    x = ca.MX.sym("x", 6)
-    f = ca.Function("level_probe", [x], [ca.exp(inner(x)) - x])
-    gen = ca.CodeGenerator("level_probe.c", {"with_header": False})
-    gen.add(f)
-    code = Path(gen.generate(str(tmp_path) + os.sep)).read_text()
-    levelled = codegen.at_own_levels(code, {"level_probe_inner": "Og"})
-    pragma = levelled.index('#pragma GCC optimize ("Og")')
-    assert levelled.count("#pragma GCC") == 3
-    assert levelled.index("/* level_probe_inner:(") > pragma
-    assert levelled.index("#pragma GCC pop_options") < levelled.index("/* level_probe:(")
-    assert codegen.at_own_levels(code, {"absent": "Og"}) == code
-    load = lambda lib: ca.external("level_probe", str(lib))  # noqa: E731
-    plain, _ = codegen.build_library("level_probe", code, codegen.FAST_FLAGS, load)
-    own, _ = codegen.build_library("level_probe", levelled, codegen.FAST_FLAGS, load)
-    assert plain is not None and own is not None
-    for point in rng.normal(size=(10, 6)):
-        assert np.array_equal(np.array(own(point)), np.array(plain(point)))
-        np.testing.assert_allclose(np.array(own(point)), np.array(f(point)), rtol=1e-14)
-
-
-def test_the_lane_evaluators_samples_are_built_at_their_own_level():
-    """FUNCTION_LEVELS names a Function that the lane evaluator's C defines: a rename would
-    otherwise leave its samples to a ten-second -O3 build without a word."""
-    import problems
-    from trajopt import codegen
-    p = problems.get("single_arm_reach", compiled=False)
-    with codegen.CASADI_LOCK:
-        lanes = p.transcription.lane_evaluator()
-    _, _, code = codegen._source([lanes], codegen.FAST_FLAGS)
-    for name, level in codegen.FUNCTION_LEVELS.items():
-        start = code.index(f"/* {name}:(")
-        assert code.rfind(f'#pragma GCC optimize ("{level}")', 0, start) > start - 60
-
-
 def test_helpers_raised_to_o3_give_the_bits_of_the_plain_build(tmp_path, monkeypatch, rng):
     """Derivative builds put CasADi's runtime helpers at -O3 (optimised_helpers): a Function
     of sparse and dense products, copies and sums, built at DERIVATIVE_FLAGS with and without

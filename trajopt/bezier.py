@@ -226,38 +226,82 @@ class BezierJoints:
         flat = x @ self._m.T + self._c
         return flat.reshape(x.shape[:-1] + (self.n_joints, self.degree + 1))
 
-    def sample_kernel(self, *samples: tuple[np.ndarray, int],
-                      unrolled: bool = False) -> ca.Function:
+    def _sample_rows(self, tau: np.ndarray, order: int) -> np.ndarray:
+        """L (len(τ) × n_joints × n_var) with dᵒʳᵈᵉʳθ_j/dτᵒʳᵈᵉʳ(τ_t) = L[t, j] @ x + θ₀'s part:
+        the dense basis composed with the affine map x → P (3 terms instead of 8 per joint and
+        time for rest-to-rest curves of degree 7)."""
+        m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c
+        basis = derivative_basis(self.degree, np.asarray(tau, dtype=float), order)
+        return np.einsum("kt,jkv->tjv", basis, m)
+
+    def sample_kernel(self, *samples: tuple[np.ndarray, int]) -> ca.Function:
         """(x, offset) → for each (τ, order) of ``samples`` dᵒʳᵈᵉʳθ/dτᵒʳᵈᵉʳ at the normalised
         times τ (n_joints × len(τ)), as one kernel; ``offset`` is θ₀'s part of them,
         :meth:`sample_offsets` (a number of the task, not an expression: derivatives then
         never visit it).
 
-        The product of the control points with a dense basis costs n+1 products per joint and
-        time; composed with the affine map x → P beforehand, each sample of a joint sums over
-        that joint's variables only (3 instead of 8 for rest-to-rest curves of degree 7). The
-        kernel is one sparse matrix product (MX): its C is a loop over a table of coefficients,
-        where scalar (SX) code would be thousands of statements, more than half of a dual-arm
-        evaluator's C; the sums are taken in the same order, so its values are the bits of the
-        scalar code (derivatives through it, whose sums CasADi orders otherwise, may differ in
-        the last bits). With ``unrolled``, that scalar code (``bezier_samples_unrolled``, which
-        :mod:`trajopt.codegen` builds at -Og): its samples reach the kernels that read them
-        without CasADi's sparse loop, for code that is not differentiated.
+        Each sample of a joint sums over that joint's variables only (:meth:`_sample_rows`).
+        The kernel is one sparse matrix product (MX): its C is a loop over a table of
+        coefficients, where scalar (SX) code would be thousands of statements, more than half
+        of a dual-arm evaluator's C. :meth:`sample_loops` is the same sums for code that is not
+        differentiated.
         """
-        symbol = ca.SX.sym if unrolled else ca.MX.sym
-        x = symbol("x", self.n_var)
-        offset = symbol("offset", sum(self.n_joints * len(tau) for tau, _ in samples))
-        m = self._m.reshape(self.n_joints, self.degree + 1, -1)  # P[j, k] = m[j, k] @ x + c
+        x = ca.MX.sym("x", self.n_var)
+        offset = ca.MX.sym("offset", sum(self.n_joints * len(tau) for tau, _ in samples))
         out, at = [], 0
         for tau, order in samples:
-            basis = derivative_basis(self.degree, np.asarray(tau, dtype=float), order)
-            lin = np.einsum("kt,jkv->tjv", basis, m).reshape(-1, m.shape[2])
-            size = self.n_joints * basis.shape[1]
-            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin)), x)
-                                  + offset[at:at + size], self.n_joints, basis.shape[1]))
+            lin = self._sample_rows(tau, order)
+            size = lin.shape[0] * lin.shape[1]
+            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin.reshape(size, -1))), x)
+                                  + offset[at:at + size], self.n_joints, lin.shape[0]))
             at += size
-        return ca.Function("bezier_samples_unrolled" if unrolled else "bezier_samples",
-                           [x, offset], out)
+        return ca.Function("bezier_samples", [x, offset], out)
+
+    def sample_loops(self, *samples: tuple[np.ndarray, int]) -> ca.Function:
+        """:meth:`sample_kernel` as C loops over the times and the joints, for code generation
+        only (a ``Function.jit`` body: no derivatives, no VM): every joint's samples take the
+        same coefficients of its own variables, so each run of times with the same nonzero
+        terms is one loop over a table, which gcc vectorises over the joints. The sums are
+        those of the sparse product, term for term in the same order (its exact zeros left
+        out), so the values are its bits; CasADi's sparse loop (index loads per product) and
+        the same sums as scalar statements ran slower, and the statements took gcc seconds.
+        """
+        n_j, n_s = self.n_joints, self.n_free
+        lines = ["int t, j, s;", f"casadi_real xs[{n_s}][{n_j}];",
+                 f"for (j = 0; j < {n_j}; ++j) for (s = 0; s < {n_s}; ++s) "
+                 f"xs[s][j] = i0[j * {n_s} + s];"]
+        outs, at = [], 0
+        for b, (tau, order) in enumerate(samples):
+            lin = self._sample_rows(tau, order)
+            n_t = lin.shape[0]
+            runs: list[list] = []  # [first time, last time + 1, the slots with a term]
+            for t in range(n_t):
+                first = np.flatnonzero(lin[t, 0])  # joint 0's variables are x[0:n_free]
+                slots = tuple(int(v) for v in first)
+                for j in range(n_j):  # x holds joint after joint the same free points
+                    if not (np.array_equal(np.flatnonzero(lin[t, j]), first + j * n_s)
+                            and np.array_equal(lin[t, j, first + j * n_s], lin[t, 0, first])):
+                        raise RuntimeError(f"joint {j} at sample {t} has terms of its own")
+                if runs and runs[-1][2] == slots:
+                    runs[-1][1] = t + 1
+                else:
+                    runs.append([t, t + 1, slots])
+            for r, (t0, t1, slots) in enumerate(runs):
+                terms = []
+                for q, v in enumerate(slots):
+                    values = ", ".join(repr(float(lin[t, 0, v])) for t in range(t0, t1))
+                    lines.append(f"static const casadi_real a{b}_{r}_{q}[{t1 - t0}] = "
+                                 f"{{{values}}};")
+                    terms.append(f"a{b}_{r}_{q}[t - {t0}] * xs[{v}][j]")
+                lines.append(f"for (t = {t0}; t < {t1}; ++t) for (j = 0; j < {n_j}; ++j) "
+                             f"o{b}[t * {n_j} + j] = "
+                             + " + ".join([*terms, f"i1[{at} + t * {n_j} + j]"]) + ";")
+            outs.append(ca.Sparsity.dense(n_j, n_t))
+            at += n_j * n_t
+        return ca.Function.jit("bezier_samples_loops", "\n".join(lines), ["i0", "i1"],
+                               [f"o{b}" for b in range(len(samples))],
+                               [ca.Sparsity.dense(self.n_var, 1), ca.Sparsity.dense(at, 1)],
+                               outs, {"jit": False})
 
     def sample_offsets(self, *samples: tuple[np.ndarray, int],
                        theta0: np.ndarray | None = None) -> np.ndarray:

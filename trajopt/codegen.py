@@ -67,10 +67,6 @@ HESSIAN_FLAGS = ("-Og", "-ffp-contract=off")
 in 4/5 of -O1's time, for calls a tenth slower."""
 HELPER_LEVEL = "O3"
 """Optimisation level of CasADi's runtime helpers in builds at -Og or -O1."""
-FUNCTION_LEVELS = {"bezier_samples_unrolled": "Og"}
-"""CasADi Functions built at a level of their own in every library: the curve's unrolled
-samples are one block of thousands of statements, which gcc takes 10 s to optimise at -O3 and
-half a second at -Og, for code a twentieth slower."""
 _HELPER = re.compile(r"^(?:void|casadi_real|casadi_int|int) casadi_\w+\(", re.MULTILINE)
 
 CASADI_LOCK = threading.RLock()
@@ -216,22 +212,6 @@ def optimised_helpers(code: str, level: str = HELPER_LEVEL) -> str:
                     "\n#pragma GCC pop_options", code[end:]])
 
 
-def at_own_levels(code: str, levels: dict[str, str] | None = None) -> str:
-    """``code`` with each generated Function named in ``levels`` (default
-    :data:`FUNCTION_LEVELS`) compiled at its level, by ``#pragma GCC optimize`` around its
-    definition (from CasADi's ``/* name:(...)`` comment to its closing brace). The bits are
-    the same: no level reorders floating-point operations, and ``-ffp-contract=off`` on the
-    command line keeps fused multiply-adds out of every level."""
-    for name, level in (FUNCTION_LEVELS if levels is None else levels).items():
-        start = code.find(f"/* {name}:(")
-        end = code.find("\n}\n", start) + 3 if start >= 0 else -1
-        if end > start:
-            code = "".join([code[:start], "#pragma GCC push_options\n",
-                            f'#pragma GCC optimize ("{level}")\n', code[start:end],
-                            "#pragma GCC pop_options\n", code[end:]])
-    return code
-
-
 def compile_function(fn: ca.Function, flags: tuple[str, ...] = FAST_FLAGS,
                      fallback: ca.Function | None = None) -> ca.Function:
     """``fn`` as a compiled external Function, or ``fallback`` (default ``fn`` itself, on the
@@ -299,7 +279,7 @@ def compile_side_by_side(groups: list[tuple[list[ca.Function], tuple[str, ...]]]
 def _source(fns: list[ca.Function], flags: tuple[str, ...]) -> tuple[list[str], str, str]:
     """(the functions' names, the library's name, its C), generated under
     :data:`CASADI_LOCK`; CasADi's helpers raised to :data:`HELPER_LEVEL` in builds at -Og or
-    -O1, and the Functions of :data:`FUNCTION_LEVELS` at their own level."""
+    -O1."""
     names = [fn.name() for fn in fns]
     name = "_".join(names)
     with CASADI_LOCK, tempfile.TemporaryDirectory() as tmp:
@@ -309,7 +289,7 @@ def _source(fns: list[ca.Function], flags: tuple[str, ...]) -> tuple[list[str], 
         code = Path(gen.generate(tmp + os.sep)).read_text()
     if {"-Og", "-O1"} & set(flags):
         code = optimised_helpers(code)
-    return names, name, at_own_levels(code)
+    return names, name, code
 
 
 def _loader(names: list[str]) -> Callable[[Path], list[ca.Function] | None]:
@@ -394,7 +374,7 @@ def _level(flags: tuple[str, ...]) -> str:
 def build_seconds(code: str, flags: tuple[str, ...]) -> float:
     """About how long gcc takes over ``code`` with ``flags`` on one core (s), by
     :data:`SECONDS_PER_MB`: the parts between ``#pragma GCC optimize`` and its pop
-    (:func:`optimised_helpers`, :func:`at_own_levels`) at their own level."""
+    (:func:`optimised_helpers`) at their own level."""
     level = _level(flags)
     parts = [(f"-{m.group(1)}", len(m.group(2))) for m in _LEVELLED.finditer(code)]
     rest = len(code) - sum(size for _, size in parts)

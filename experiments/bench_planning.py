@@ -11,13 +11,14 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
 * **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): model §4
   successes and the median wall time of ``repeats`` solves; IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
-  Lagrangian Hessian);
+  Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: IPOPT's
+  own default);
 * **cold first plan** (``panda_pair`` unless ``--cold`` names others): a fresh process with an
   empty kernel cache, from loading the robot to IPOPT's first successful plan, every compile
   included.
 
     python -m experiments.bench_planning [--repeats 3] [--task NAME ...] [--cold NAME ...]
-                                         [--out DIR]
+                                         [--hessian exact|modified] [--out DIR]
 
 Prints a Markdown table; with ``--out`` writes it and ``planning.csv`` there.
 """
@@ -45,6 +46,7 @@ from problems.statement import Scenario
 from problems.target import Target
 from problems.tasks import StaticTargets
 from solvers import Hybrid, Ipopt
+from solvers.ipopt import DEFAULTS, HESSIANS
 from trajopt import codegen
 
 TASKS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach",
@@ -80,12 +82,13 @@ def libraries() -> set[str]:
     return {path.name for path in codegen.cache_dir().glob("*.so")}
 
 
-def measure(task: str, repeats: int) -> dict:
-    """The warm measurements of one task (see the module docstring)."""
+def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict:
+    """The warm measurements of one task (see the module docstring), IPOPT (the Hybrid's too)
+    with its ``hessian`` option."""
     p = problem(task)
     x0 = p.default_guess()
     p.evaluate(x0)
-    ipopt = Ipopt()
+    ipopt = Ipopt(hessian=hessian)
     ipopt.prepare(p)  # built, or loaded from the cache: the robot is built from here on
     before = libraries()
     start = time.perf_counter()
@@ -103,7 +106,7 @@ def measure(task: str, repeats: int) -> dict:
                                                    for b in best])),
         "ipopt_derivative_share": float(np.median([b["derivative_time"] / b["time"]
                                                    for b in best]))})
-    hybrid = Hybrid()
+    hybrid = Hybrid(ipopt={"hessian": hessian})
     runs = [hybrid.solve(p, seed=seed) for seed in range(repeats)]
     row.update({"hybrid_success": sum(r.success for r in runs),
                 "hybrid_s": float(np.median([r.wall_time for r in runs])),
@@ -111,26 +114,26 @@ def measure(task: str, repeats: int) -> dict:
     return row
 
 
-def cold(task: str) -> dict:
+def cold(task: str, hessian: str = DEFAULTS["hessian"]) -> dict:
     """The cold first plan of ``task`` in a fresh process with an empty kernel cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "TRAJOPT_CACHE": cache}
         start = time.perf_counter()
         done = subprocess.run([sys.executable, "-m", "experiments.bench_planning",
-                               "--cold-child", task], env=env, capture_output=True, text=True,
-                              check=True)
+                               "--cold-child", task, "--hessian", hessian], env=env,
+                              capture_output=True, text=True, check=True)
         total = time.perf_counter() - start
     out = json.loads(done.stdout.strip().splitlines()[-1])
     return {**out, "cold_process_s": total}
 
 
-def cold_child(task: str) -> None:
+def cold_child(task: str, hessian: str) -> None:
     """In the fresh process: from loading the robot to IPOPT's first plan, as a user would
     (IPOPT's derivatives and ``evaluate`` build side by side); prints JSON."""
     start = time.perf_counter()
     p = problem(task)
     stated = time.perf_counter()
-    r = Ipopt().solve(p)
+    r = Ipopt(hessian=hessian).solve(p)
     end = time.perf_counter()
     print(json.dumps({"cold_success": bool(r.success), "cold_plan_s": end - start,
                       "cold_state_s": stated - start, "cold_solve_s": r.wall_time}))
@@ -170,21 +173,23 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--task", action="append", choices=TASKS, help="default: all")
     parser.add_argument("--cold", action="append", choices=TASKS,
                         help="tasks whose cold first plan is measured (default: panda_pair)")
+    parser.add_argument("--hessian", choices=HESSIANS[:2], default=DEFAULTS["hessian"],
+                        help="IPOPT's Hessian, the Hybrid's too (default: IPOPT's default)")
     parser.add_argument("--out", type=Path, help="directory for planning.md and planning.csv")
     parser.add_argument("--cold-child", choices=TASKS, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.cold_child:
-        cold_child(args.cold_child)
+        cold_child(args.cold_child, args.hessian)
         return []
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
     print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, load average "
-          f"{os.getloadavg()[0]:.2f}", flush=True)
+          f"{os.getloadavg()[0]:.2f}; IPOPT's Hessian: {args.hessian}", flush=True)
     rows = []
     for task in args.task or TASKS:
-        row = measure(task, args.repeats)
+        row = measure(task, args.repeats, args.hessian)
         if task in (args.cold or ["panda_pair"]):
-            row.update(cold(task))
+            row.update(cold(task, args.hessian))
         rows.append(row)
         print(f"{task}: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
                                       for k, v in row.items() if k != "task"), flush=True)

@@ -470,3 +470,19 @@ def test_animation_frames_are_evenly_spaced_in_time():
     gaps = np.diff(t[frames])
     assert gaps.max() <= 1.5 * t[-1] / 40 and gaps.min() >= 0.5 * t[-1] / 40
 
+
+
+def test_the_planning_benchmark_measures_the_hessian_it_is_given(tmp_path):
+    """bench_planning's rows for single_arm_reach (one repeat, no cold plan): IPOPT's
+    iterations are those of a direct solve with the same Hessian, and the table is written."""
+    from experiments import bench_planning
+    from solvers import Ipopt
+    p = problems.get("single_arm_reach")
+    for hessian in ("exact", "modified"):
+        out = tmp_path / hessian
+        (row,) = bench_planning.main(["--task", "single_arm_reach", "--repeats", "1",
+                                      "--hessian", hessian, "--out", str(out)])
+        assert row["ipopt_success"] == row["hybrid_success"] == 1
+        assert row["ipopt_iterations"] == Ipopt(hessian=hessian).solve(p).nit
+        assert "cold_plan_s" not in row
+        assert (out / "planning.md").read_text().startswith("| task |")

@@ -9,6 +9,22 @@ import pytest
 from trajopt import symmetric
 
 
+def test_the_c_library_is_what_runs_where_there_is_a_compiler():
+    """Without it numpy's eigh stands in (with a warning), and the tests below would pass on
+    it too."""
+    from trajopt import codegen
+    if codegen.find_compiler() is None:
+        pytest.skip("no C compiler")
+    assert symmetric.prepare() and symmetric._library() is not None
+
+
+def test_a_sweep_that_does_not_converge_is_nan_not_half_done():
+    """Entries whose sums overflow: every convergence test fails, and the cap says so."""
+    a = np.array([[1e308, 1e308], [1e308, -1e308]])
+    d, v = symmetric.eigh(a)
+    assert np.isnan(d).all() and np.isnan(v).all()
+
+
 def _symmetric(rng: np.random.Generator, n: int) -> np.ndarray:
     a = rng.normal(size=(n, n))
     return a + a.T
@@ -30,7 +46,10 @@ def test_only_the_lower_triangle_is_read():
     rng = np.random.default_rng(1)
     a = _symmetric(rng, 9)
     garbage = np.tril(a) + np.triu(rng.normal(size=(9, 9)), 1)
-    np.testing.assert_array_equal(symmetric.eigh(garbage)[0], symmetric.eigh(a)[0])
+    garbage[0, 5] = np.nan
+    for x, y in zip(symmetric.eigh(garbage), symmetric.eigh(a), strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(symmetric.absolute(garbage, 1e-8), symmetric.absolute(a, 1e-8))
 
 
 def test_repeated_and_zero_eigenvalues():
@@ -81,3 +100,5 @@ def test_input_is_not_modified_and_bad_shapes_are_named():
     np.testing.assert_array_equal(a, before)
     with pytest.raises(ValueError, match=r"a must be a square matrix, got shape \(2, 3\)"):
         symmetric.absolute(np.zeros((2, 3)), 1e-8)
+    with pytest.raises(ValueError, match="floor must be positive, got 0.0"):
+        symmetric.absolute(a, 0.0)

@@ -97,8 +97,8 @@ static void tred2(int n, double *V, double *d, double *e) {
 }
 
 /* The tridiagonal (d, e) of tred2 → its eigenvalues in d; V times the rotations, whose columns
-   are then the eigenvectors. 0, or −1 when an eigenvalue did not converge in 30 sweeps (a NaN
-   or an infinity in the input). */
+   are then the eigenvectors. 0, or −1 when an eigenvalue did not converge in 30 sweeps (entries
+   so large that their sums overflow). */
 static int tql2(int n, double *V, double *d, double *e) {
   for (int i = 1; i < n; i++) e[i - 1] = e[i];
   e[n - 1] = 0.0;
@@ -155,24 +155,35 @@ static int tql2(int n, double *V, double *d, double *e) {
   return 0;
 }
 
-/* Eigenvalues d and eigenvectors (columns of V, row-major) of the symmetric matrix in V;
-   e (n) is work. 0, or −1 when the input holds a NaN or an infinity (d and V then too). */
+static void fail(int n, double *V, double *d) {
+  for (int j = 0; j < n; j++) d[j] = NAN;
+  for (int j = 0; j < n * n; j++) V[j] = NAN;
+}
+
+/* Eigenvalues d and eigenvectors (columns of V, row-major) of the symmetric matrix whose lower
+   triangle is in V; e (n) is work. 0, or −1 (d and V then NaN) when that triangle holds a NaN
+   or an infinity, or the iteration does not converge. */
 int ts_eigen(int n, double *V, double *d, double *e) {
   if (n <= 0) return 0;
-  for (int i = 0; i < n * n; i++) {
-    if (!isfinite(V[i])) {
-      for (int j = 0; j < n; j++) d[j] = NAN;
-      for (int j = 0; j < n * n; j++) V[j] = NAN;
-      return -1;
+  for (int i = 0; i < n; i++) {
+    for (int j = 0; j <= i; j++) {
+      if (!isfinite(AT(V, i, j))) {
+        fail(n, V, d);
+        return -1;
+      }
     }
   }
   tred2(n, V, d, e);
-  return tql2(n, V, d, e);
+  if (tql2(n, V, d, e) != 0) {
+    fail(n, V, d);
+    return -1;
+  }
+  return 0;
 }
 
-/* A → V diag(max(|λ|, floor · max(1, max |λ|))) Vᵀ for A = V diag(λ) Vᵀ: the nearest matrix in
-   the spectral sense whose eigenvalues are at least that floor, positive definite where A was
-   indefinite. work holds 2n + n² doubles. Returns ts_eigen's code (A is NaN on −1). */
+/* A → V diag(max(|λ|, floor · max(1, max |λ|))) Vᵀ for A = V diag(λ) Vᵀ (its lower triangle
+   read): the same eigenvectors, every eigenvalue at least that floor, positive definite.
+   work holds 2n + n² doubles. Returns ts_eigen's code (A is NaN on −1). */
 int ts_absolute(int n, double *A, double floor, double *work) {
   double *d = work, *e = work + n, *V = work + 2 * n;
   memcpy(V, A, sizeof(double) * n * n);

@@ -3,7 +3,8 @@
 #define TRAJOPT_SYMMETRIC_H
 
 /* Eigenvalues d (n) and orthonormal eigenvectors, the columns of V (n × n, row-major), of the
-   symmetric matrix given in V; e and the return value as in symmetric.c. */
+   symmetric matrix whose lower triangle is given in V; e and the return value as in
+   symmetric.c. */
 int ts_eigen(int n, double *V, double *d, double *e);
 
 /* A (n × n, symmetric, row-major) replaced by V |Λ|_floor Vᵀ; work holds 2n + n² doubles. */

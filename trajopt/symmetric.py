@@ -22,16 +22,31 @@ FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 
 
 @functools.cache
-def _library() -> ctypes.CDLL | None:
-    """The library (built once into the kernel cache); None when it cannot be built."""
+def _built() -> tuple[ctypes.CDLL | None, str]:
+    """(the library, built once into the kernel cache, or None; why it is None)."""
     here = Path(__file__).parent
-    library, _ = build_library("trajopt_symmetric", (here / "symmetric.c").read_text(), FLAGS,
-                               _open, {"symmetric.h": (here / "symmetric.h").read_text()})
-    if library is not None:
-        p, i32 = ctypes.c_void_p, ctypes.c_int
-        library.ts_eigen.argtypes = [i32, p, p, p]
-        library.ts_absolute.argtypes = [i32, p, ctypes.c_double, p]
-        library.ts_eigen.restype = library.ts_absolute.restype = i32
+    library, error = build_library("trajopt_symmetric", (here / "symmetric.c").read_text(),
+                                   FLAGS, _open,
+                                   {"symmetric.h": (here / "symmetric.h").read_text()})
+    if library is None:
+        return None, "no C compiler" if error is None else f"its build failed: {error}"
+    p, i32 = ctypes.c_void_p, ctypes.c_int
+    library.ts_eigen.argtypes = [i32, p, p, p]
+    library.ts_absolute.argtypes = [i32, p, ctypes.c_double, p]
+    library.ts_eigen.restype = library.ts_absolute.restype = i32
+    return library, ""
+
+
+def prepare() -> bool:
+    """Build (or load from the cache) the C library now, rather than at the first
+    decomposition; whether it is there."""
+    return _built()[0] is not None
+
+
+def _library() -> ctypes.CDLL | None:
+    library, why = _built()
+    if library is None:
+        _warn_fallback(why)
     return library
 
 
@@ -43,9 +58,10 @@ def _open(path: Path) -> ctypes.CDLL | None:
 
 
 @functools.cache
-def _warn_fallback() -> None:
-    warnings.warn("no C compiler: symmetric eigendecompositions use numpy's eigh, whose last "
-                  "bits follow the processor's BLAS kernels", RuntimeWarning, stacklevel=3)
+def _warn_fallback(why: str) -> None:
+    warnings.warn(f"trajopt.symmetric's C library is not available ({why}): symmetric "
+                  "eigendecompositions use numpy's eigh, whose last bits follow the processor's "
+                  "BLAS kernels", RuntimeWarning, stacklevel=4)
 
 
 def _square(a: np.ndarray, name: str) -> np.ndarray:
@@ -57,29 +73,30 @@ def _square(a: np.ndarray, name: str) -> np.ndarray:
 
 def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues (unsorted) and orthonormal eigenvectors (columns) of the symmetric matrix
-    ``a`` (only its lower triangle is read by the reduction, as LAPACK's ``'L'``); NaN
-    everywhere if ``a`` holds a NaN or an infinity."""
+    whose lower triangle is that of ``a`` (as LAPACK's ``'L'``); NaN everywhere if that
+    triangle holds a NaN or an infinity."""
     v = _square(a, "a")
     n = v.shape[0]
     lib = _library()
     if lib is None:
-        _warn_fallback()
-        return np.linalg.eigh(v)
+        return np.linalg.eigh(np.tril(v) + np.tril(v, -1).T)
     d, e = np.empty(n), np.empty(n)
     lib.ts_eigen(n, v.ctypes.data, d.ctypes.data, e.ctypes.data)
     return d, v
 
 
 def absolute(a: np.ndarray, floor: float) -> np.ndarray:
-    """``a`` (symmetric) with its eigenvalues λ replaced by max(|λ|, floor · max(1, max |λ|)):
-    the same eigenvectors, positive definite (Greenstadt's modification of a Newton step's
-    Hessian). NaN everywhere if ``a`` holds a NaN or an infinity."""
+    """The symmetric matrix of ``a``'s lower triangle with its eigenvalues λ replaced by
+    max(|λ|, floor · max(1, max |λ|)): the same eigenvectors, positive definite for a floor
+    > 0 (Greenstadt's modification of a Newton step's Hessian). NaN everywhere if that
+    triangle holds a NaN or an infinity."""
+    if not floor > 0:
+        raise ValueError(f"floor must be positive, got {floor!r}")
     m = _square(a, "a")
     n = m.shape[0]
     lib = _library()
     if lib is None:
-        _warn_fallback()
-        w, v = np.linalg.eigh(m)
+        w, v = np.linalg.eigh(np.tril(m) + np.tril(m, -1).T)
         w = np.abs(w)
         w = np.maximum(w, floor * max(1.0, w.max(initial=0.0)))
         return (v * w) @ v.T

@@ -24,6 +24,7 @@ from solvers.feasibility import best_index, violation
 from solvers.modified_hessian import ModifiedHessian
 from solvers.result import Result, judge
 from trajopt import checks as opt
+from trajopt import symmetric
 from trajopt.codegen import (
     CASADI_LOCK,
     DERIVATIVE_FLAGS,
@@ -168,6 +169,8 @@ class Ipopt:
         settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
         needed = [(option, name) for option, name in DERIVATIVES
                   if option != "hess_lag" or o.hessian != "limited-memory"]
+        if o.hessian == "modified":
+            symmetric.prepare()  # its gcc run now, not inside the first solve (under the lock)
         with CASADI_LOCK:
             nlp = problem.nlp()
             oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],

@@ -3,9 +3,10 @@ their absolute values (Greenstadt 1967; the "saddle-free" Newton step of Dauphin
 
 Where the Hessian is indefinite, IPOPT adds δ·I to it, trying larger δ until the factorised
 KKT matrix has the right inertia, and shifts every direction by the same δ. The modified matrix
-is positive definite: IPOPT factorises it once per iteration, and only the directions of
-negative curvature change (their sign), those of positive curvature keep their length. Where
-the Hessian is positive definite it is the exact one. The eigendecomposition is
+is positive definite: IPOPT factorises it once per iteration, the directions of negative
+curvature change sign, and those of positive curvature keep their length unless their
+curvature is below the floor (:data:`FLOOR`), which is raised to it. Where every eigenvalue of
+the Hessian is above the floor, it is the exact one. The eigendecomposition is
 :mod:`trajopt.symmetric`'s, the same bits on every x86-64.
 """
 
@@ -36,6 +37,8 @@ class ModifiedHessian(ca.Callback):
         ca.Callback.__init__(self)
         self.hessian, self.floor = hessian, floor
         self.n = hessian.size1_out(0)
+        if not hessian.sparsity_out(0).is_triu():
+            raise ValueError(f"{hessian.name()} must return an upper triangle")
         self.upper = ca.Sparsity.upper(self.n)
         self.construct(name, {})
         _ALIVE.append(self)

@@ -252,7 +252,7 @@ class BezierJoints:
         for tau, order in samples:
             lin = self._sample_rows(tau, order)
             size = lin.shape[0] * lin.shape[1]
-            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin.reshape(size, -1))), x)
+            out.append(ca.reshape(ca.mtimes(ca.sparsify(ca.DM(lin.reshape(size, self.n_var))), x)
                                   + offset[at:at + size], self.n_joints, lin.shape[0]))
             at += size
         return ca.Function("bezier_samples", [x, offset], out)

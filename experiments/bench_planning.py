@@ -46,7 +46,7 @@ from problems.statement import Scenario
 from problems.target import Target
 from problems.tasks import StaticTargets
 from solvers import Hybrid, Ipopt
-from solvers.ipopt import DEFAULTS, HESSIANS
+from solvers.ipopt import DEFAULTS
 from trajopt import codegen
 
 TASKS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach",
@@ -94,7 +94,7 @@ def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict
     start = time.perf_counter()
     q = ScenarioProblem(new_task(p))  # the scenario's option defaults, as p's
     q.evaluate((q.lower + q.upper) / 2)
-    row = {"task": task, "new_task_s": time.perf_counter() - start,
+    row = {"task": task, "hessian": hessian, "new_task_s": time.perf_counter() - start,
            "new_task_builds": len(libraries() - before)}
     runs = [ipopt.solve(p) for _ in range(repeats)]
     best = [r.info["starts"][r.info["best_start"]] for r in runs]
@@ -140,7 +140,8 @@ def cold_child(task: str, hessian: str) -> None:
 
 
 COLUMNS = {
-    "task": "task", "new_task_s": "new task → evaluate (s)", "new_task_builds": "builds",
+    "task": "task", "hessian": "IPOPT's Hessian", "new_task_s": "new task → evaluate (s)",
+    "new_task_builds": "builds",
     "ipopt_success": "IPOPT k/n", "ipopt_s": "IPOPT (s)", "ipopt_iterations": "iterations",
     "ipopt_ms_per_iteration": "ms/iteration", "ipopt_derivative_share": "in derivatives",
     "hybrid_success": "Hybrid k/n", "hybrid_s": "Hybrid (s)", "hybrid_pso_s": "its swarm (s)",
@@ -173,7 +174,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--task", action="append", choices=TASKS, help="default: all")
     parser.add_argument("--cold", action="append", choices=TASKS,
                         help="tasks whose cold first plan is measured (default: panda_pair)")
-    parser.add_argument("--hessian", choices=HESSIANS[:2], default=DEFAULTS["hessian"],
+    parser.add_argument("--hessian", choices=("exact", "modified"), default=DEFAULTS["hessian"],
                         help="IPOPT's Hessian, the Hybrid's too (default: IPOPT's default)")
     parser.add_argument("--out", type=Path, help="directory for planning.md and planning.csv")
     parser.add_argument("--cold-child", choices=TASKS, help=argparse.SUPPRESS)

@@ -471,7 +471,6 @@ def test_animation_frames_are_evenly_spaced_in_time():
     assert gaps.max() <= 1.5 * t[-1] / 40 and gaps.min() >= 0.5 * t[-1] / 40
 
 
-
 def test_the_planning_benchmark_measures_the_hessian_it_is_given(tmp_path):
     """bench_planning's rows for single_arm_reach (one repeat, no cold plan): IPOPT's
     iterations are those of a direct solve with the same Hessian, and the table is written."""
@@ -484,5 +483,6 @@ def test_the_planning_benchmark_measures_the_hessian_it_is_given(tmp_path):
                                       "--hessian", hessian, "--out", str(out)])
         assert row["ipopt_success"] == row["hybrid_success"] == 1
         assert row["ipopt_iterations"] == Ipopt(hessian=hessian).solve(p).nit
-        assert "cold_plan_s" not in row
-        assert (out / "planning.md").read_text().startswith("| task |")
+        assert "cold_plan_s" not in row and row["hessian"] == hessian
+        assert (out / "planning.md").read_text().splitlines()[2].startswith(
+            f"| single_arm_reach | {hessian} |")

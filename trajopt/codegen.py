@@ -356,10 +356,11 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
     return None, error
 
 
-SECONDS_PER_MB = {"-O3": 40.0, "-O2": 30.0, "-O1": 8.5, "-Og": 7.0}
+SECONDS_PER_MB = {"-O3": 25.0, "-O2": 19.0, "-O1": 6.0, "-Og": 7.0}
 """gcc's time per MB of generated C on one core of an x86-64 server, by optimisation level
 (the scenario evaluators at -O3, IPOPT's Hessians at -Og, the other derivatives at -O1;
-other code builds faster)."""
+other code builds faster): the libraries of a new robot, built side by side on the slower of
+the two 2-core EPYCs the project is measured on."""
 ANNOUNCE_SECONDS = 5.0  # builds expected to take longer are announced on stderr
 
 

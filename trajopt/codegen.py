@@ -27,6 +27,7 @@ the compiled code against the VM.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import platform
@@ -303,6 +304,15 @@ def _loader(names: list[str]) -> Callable[[Path], list[ca.Function] | None]:
         return loaded
 
     return load
+
+
+def open_ctypes(library: Path) -> ctypes.CDLL | None:
+    """``library`` loaded by ctypes, or None when it does not load (:func:`build_library` then
+    builds it again once): the ``load`` of hand-written C libraries."""
+    try:
+        return ctypes.CDLL(str(library))
+    except OSError:
+        return None
 
 
 def build_library(name: str, code: str, flags: tuple[str, ...],

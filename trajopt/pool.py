@@ -24,7 +24,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from trajopt.codegen import build_library
+from trajopt.codegen import build_library, open_ctypes
 
 SPIN_US = 1000  # how long an idle worker waits awake before it sleeps, µs
 
@@ -36,19 +36,12 @@ def _pool() -> ctypes.CDLL | None:
     header = Path(__file__).with_name("pool.h").read_text()
     flags = ("-O2", "-pthread", "-Wall", "-Wextra", "-Werror",
              f"-DTP_SPIN_US={float(SPIN_US)!r}")
-    library, _ = build_library("trajopt_pool", source, flags, _open, {"pool.h": header})
+    library, _ = build_library("trajopt_pool", source, flags, open_ctypes, {"pool.h": header})
     if library is not None:
         p, i32, i64 = ctypes.c_void_p, ctypes.c_int, ctypes.c_longlong
         library.tp_run.argtypes = [p, p, p, i32, i32, i32, p, p, i32, p, p, i64, i64, i64, i64]
         library.tp_run.restype = i32
     return library
-
-
-def _open(library: Path) -> ctypes.CDLL | None:
-    try:
-        return ctypes.CDLL(str(library))
-    except OSError:
-        return None
 
 
 class ThreadedBatch:

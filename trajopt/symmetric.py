@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trajopt.codegen import build_library
+from trajopt.codegen import build_library, open_ctypes
 
 FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 
@@ -26,7 +26,7 @@ def _built() -> tuple[ctypes.CDLL | None, str]:
     """(the library, built once into the kernel cache, or None; why it is None)."""
     here = Path(__file__).parent
     library, error = build_library("trajopt_symmetric", (here / "symmetric.c").read_text(),
-                                   FLAGS, _open,
+                                   FLAGS, open_ctypes,
                                    {"symmetric.h": (here / "symmetric.h").read_text()})
     if library is None:
         return None, "no C compiler" if error is None else f"its build failed: {error}"
@@ -48,13 +48,6 @@ def _library() -> ctypes.CDLL | None:
     if library is None:
         _warn_fallback(why)
     return library
-
-
-def _open(path: Path) -> ctypes.CDLL | None:
-    try:
-        return ctypes.CDLL(str(path))
-    except OSError:
-        return None
 
 
 @functools.cache

@@ -62,6 +62,6 @@ class ModifiedHessian(ca.Callback):
         return self.upper
 
     def eval(self, args: list) -> list:
-        triu = np.array(ca.densify(self.hessian.call(args)[0]))
-        full = np.triu(triu) + np.triu(triu, 1).T
-        return [ca.project(ca.DM(symmetric.absolute(full, self.floor)), self.upper)]
+        upper = np.array(ca.densify(self.hessian.call(args)[0]))
+        # absolute reads a lower triangle: the transpose of the upper one is the whole of ∇²L
+        return [ca.project(ca.DM(symmetric.absolute(upper.T, self.floor)), self.upper)]

@@ -72,7 +72,7 @@ def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = v.shape[0]
     lib = _library()
     if lib is None:
-        return np.linalg.eigh(np.tril(v) + np.tril(v, -1).T)
+        return np.linalg.eigh(v)  # its lower triangle too
     d, e = np.empty(n), np.empty(n)
     lib.ts_eigen(n, v.ctypes.data, d.ctypes.data, e.ctypes.data)
     return d, v
@@ -89,7 +89,7 @@ def absolute(a: np.ndarray, floor: float) -> np.ndarray:
     n = m.shape[0]
     lib = _library()
     if lib is None:
-        w, v = np.linalg.eigh(np.tril(m) + np.tril(m, -1).T)
+        w, v = np.linalg.eigh(m)
         w = np.abs(w)
         w = np.maximum(w, floor * max(1.0, w.max(initial=0.0)))
         return (v * w) @ v.T

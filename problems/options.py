@@ -69,9 +69,9 @@ class TranscriptionOptions:
         steps: integrator steps N of the attitude rollout (6th-order Magnus, 3 evaluations of
             ω_b each; the error falls as N⁻⁶). The default 20 keeps the final attitude within
             1e-8 rad of the exact solution on smooth large DASR-7 motions, not on joint paths
-            that reverse several times: on points drawn uniformly from the box its error was
-            1.6e-8 rad at the median and 2.8e-6 at worst, against 3.8e-9 at worst with 40
-            steps (which cost about twice the time).
+            that reverse several times: on 1,000 points drawn uniformly from the box its error
+            was 1.7e-8 rad at the median and 2.8e-6 at worst, against 8.6e-9 at worst with 40
+            steps (about twice the ω_b work, 40 % more per IPOPT iteration).
         tf_mode: ``"rule"`` (shortest t_f within the limits), ``"fixed"`` or ``"variable"``.
         tf: execution time of the ``"fixed"`` mode, s.
         t_min: floor of the ``"rule"`` mode, s.

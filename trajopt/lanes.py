@@ -21,6 +21,11 @@ polynomial instead — Cody–Waite reduction by π/2 in three parts (exact prod
 sin(−0) is +0). Built with ``-ffp-contract=off`` the bits are the same on every processor and
 at every width, which the C library's processor-dependent variants do not promise.
 
+With eight lanes the block loop's trip count is hidden from gcc (an empty ``asm`` that may
+change it). Knowing it, gcc fully unrolls the lane loops of the blocks it can prove full and
+builds their eight-wide vectors from scalar loads and inserts, which ran slower than the loops'
+indexed loads (the same operations, so the same bits); with four lanes it made no difference.
+
 The result is for code generation only: it has no derivatives and cannot be evaluated by
 CasADi's virtual machine (a ``Function.jit`` body with ``jit`` off). :func:`lane_map` returns
 None for a kernel with an operation it does not translate; callers then keep ``kernel.map(n)``.
@@ -103,10 +108,12 @@ def lane_body(kernel: ca.Function, n: int, width: int) -> str | None:
         f"#undef TL_WIDTH\n#define TL_WIDTH {width}",
         _PRELUDE,
         f"tl_vd z = {{0}}, t, {work};",
-        f"int k, l, left, at[{width}];",
+        f"int k, l, left, at[{width}], count = {n};",
         "(void) t;",
-        f"for (k = 0; k < {n}; k += {width}) {{",
-        f"left = {n} - k < {width} ? {n} - k : {width};",
+        *(['__asm__("" : "+r"(count)); /* see trajopt.lanes: keeps the lane loops rolled */']
+          if width == 8 else []),
+        f"for (k = 0; k < count; k += {width}) {{",
+        f"left = count - k < {width} ? count - k : {width};",
         f"for (l = 0; l < {width}; ++l) at[l] = k + (l < left ? l : left - 1);",
         *lines,
         "}"])

@@ -165,8 +165,9 @@ def main(argv: list[str] | None = None) -> float:
     if args.box_points:
         for steps, err in box_accuracy(fast, args.box_points, args.seed + 1).items():
             print(f"N = {steps} on {args.box_points} uniform points of the box: final attitude "
-                  f"error median {np.median(err):.1e}, largest {err.max():.1e} rad against "
-                  f"N = {REFERENCE_STEPS}")
+                  f"error median {np.median(err):.1e}, 99th percentile "
+                  f"{np.quantile(err, 0.99):.1e}, largest {err.max():.1e} rad against "
+                  f"N = {REFERENCE_STEPS}; {np.count_nonzero(err > 1e-8)} above 1e-8")
     return report(measured, label, baseline)
 
 

@@ -111,7 +111,7 @@ def lane_body(kernel: ca.Function, n: int, width: int) -> str | None:
         f"int k, l, left, at[{width}], count = {n};",
         "(void) t;",
         *(['__asm__("" : "+r"(count)); /* see trajopt.lanes: keeps the lane loops rolled */']
-          if width == 8 else []),
+          if width == WIDTHS["avx512"] else []),
         f"for (k = 0; k < count; k += {width}) {{",
         f"left = count - k < {width} ? count - k : {width};",
         f"for (l = 0; l < {width}; ++l) at[l] = k + (l < left ? l : left - 1);",

@@ -71,7 +71,7 @@ class TranscriptionOptions:
             1e-8 rad of the exact solution on smooth large DASR-7 motions, not on joint paths
             that reverse several times: on 1,000 points drawn uniformly from the box its error
             was 1.7e-8 rad at the median and 2.8e-6 at worst, against 8.6e-9 at worst with 40
-            steps (about twice the ω_b work, 40 % more per IPOPT iteration).
+            steps (twice the ω_b work, 1.4× the time per IPOPT iteration).
         tf_mode: ``"rule"`` (shortest t_f within the limits), ``"fixed"`` or ``"variable"``.
         tf: execution time of the ``"fixed"`` mode, s.
         t_min: floor of the ``"rule"`` mode, s.

@@ -24,7 +24,7 @@ at every width, which the C library's processor-dependent variants do not promis
 With eight lanes the block loop's trip count is hidden from gcc (an empty ``asm`` that may
 change it). Knowing it, gcc fully unrolls the lane loops of the blocks it can prove full and
 builds their eight-wide vectors from scalar loads and inserts, which ran slower than the loops'
-indexed loads (the same operations, so the same bits); with four lanes it made no difference.
+indexed loads (the same operations, so the same bits); with four lanes it did not help.
 
 The result is for code generation only: it has no derivatives and cannot be evaluated by
 CasADi's virtual machine (a ``Function.jit`` body with ``jit`` off). :func:`lane_map` returns

@@ -19,6 +19,28 @@ REPAIR_STEPS = 30
 """Gauss–Newton trials that take the local search's start and last iterate onto the feasible
 set."""
 
+SCREENED_ROWS = 100
+"""With more constraint rows than this, SLSQP sees the rows near activity one by one and the
+far ones as one aggregate (:func:`aggregate`), as trajectory optimisers keep only the collision
+pairs near contact: its subproblem's cost grows with its rows, and a scenario has hundreds of
+clearance rows, most of them far from active. With fewer rows the subproblem is cheap next to
+the evaluations, and SLSQP sees every row."""
+
+NEAR = 3.0
+"""Rows of the scaled G above −NEAR at an SLSQP start are near activity (a clearance row's
+unit is 5 cm); the others enter as one aggregate."""
+
+
+def aggregate(g: np.ndarray, rho: float) -> tuple[float, np.ndarray]:
+    """The Kreisselmeier–Steinhauser aggregate KS = max g + ln Σ exp(ρ (g − max g)) / ρ of
+    the rows g (k,), an upper bound of max g (so KS ≤ 0 keeps every row feasible) and smooth,
+    and its gradient ∂KS/∂g (k,): weights ≥ 0 that sum to 1. A non-finite row gives (inf, 0)."""
+    if not np.all(np.isfinite(g)):
+        return np.inf, np.zeros_like(g)
+    top = g.max()
+    e = np.exp(rho * (g - top))
+    return float(top + np.log(e.sum()) / rho), e / e.sum()
+
 
 def repair_step(G: np.ndarray, J: np.ndarray) -> np.ndarray:
     """Δx = −J_v⁺ (G_v + margin) on the violated rows v of G (k,), J (k, n), and on the rows
@@ -55,13 +77,13 @@ def repair(ev: Evaluations, X: np.ndarray, F: np.ndarray, V: np.ndarray, G: np.n
 
 def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray,
            max_iterations: int) -> Archive:
-    """SLSQP on min F s.t. G ≤ 0 inside the box, with the Jacobians of
-    :meth:`Evaluations.jacobian`, from x0 (first :func:`repair`-ed if it is infeasible), then
-    :func:`repair` of its last iterate if that is infeasible. If no point this search has
-    evaluated is feasible, SLSQP once more from the best of them on the constraints alone (zero
-    objective), then the same repair: on ``dual_arm_reactionless`` the non-smooth t_f of the
-    time rule keeps the first search outside the feasible set. Returns the best point it
-    evaluated by Deb's rules (every point also goes to the run's archive). A
+    """SLSQP on min F s.t. G ≤ 0 inside the box (far rows aggregated: :data:`SCREENED_ROWS`),
+    with the Jacobians of :meth:`Evaluations.jacobian`, from x0 (first :func:`repair`-ed if it
+    is infeasible), then :func:`repair` of its last iterate if that is infeasible. If no point
+    this search has evaluated is feasible, SLSQP once more from the best of them on the
+    constraints alone (zero objective), then the same repair: on ``dual_arm_reactionless`` the
+    non-smooth t_f of the time rule keeps the first search outside the feasible set. Returns
+    the best point it evaluated by Deb's rules (every point also goes to the run's archive). A
     :class:`~solvers.evaluation.BudgetExhausted` propagates."""
     cache: dict[bytes, tuple] = {}
     best = Archive()
@@ -90,8 +112,29 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
         g = values(x)[2][0]
         return np.nan_to_num(-g, nan=-1e300, neginf=-1e300)
 
-    constraints = [] if ev.problem.n_con == 0 else [
-        {"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
+    def rows_from(start: np.ndarray) -> list[dict]:
+        """SLSQP's constraints for a search from ``start``: every row, or (above
+        SCREENED_ROWS rows) those near activity at ``start`` and the aggregate of the others,
+        with ρ such that it starts at least NEAR/2 below zero."""
+        if ev.problem.n_con == 0:
+            return []
+        far = values(start)[2][0] <= -NEAR  # a non-finite row is near
+        if ev.problem.n_con <= SCREENED_ROWS or np.count_nonzero(far) < 2:
+            return [{"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
+        near = ~far
+        rho = 2 * np.log(np.count_nonzero(far)) / NEAR
+
+        def screened(x):
+            g = values(x)[2][0]
+            return np.nan_to_num(-np.append(g[near], aggregate(g[far], rho)[0]), nan=-1e300,
+                                 neginf=-1e300)
+
+        def screened_jacobian(x):
+            dG = derivatives(x)[1]
+            weights = aggregate(values(x)[2][0][far], rho)[1]
+            return -np.vstack([dG[near], weights @ dG[far]])
+
+        return [{"type": "ineq", "fun": screened, "jac": screened_jacobian}]
 
     def onto_feasible(x: np.ndarray) -> None:
         """x (clipped to the box) evaluated and, if infeasible, repaired."""
@@ -106,7 +149,7 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
         try:
             end = minimize(objective, start, jac=gradient,
                            bounds=list(zip(lower, upper, strict=True)),
-                           constraints=constraints, method="SLSQP",
+                           constraints=rows_from(start), method="SLSQP",
                            options={"maxiter": max_iterations, "ftol": 1e-12}).x
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):
             return

@@ -282,6 +282,69 @@ def test_local_search_falls_back_to_the_constraints_alone(monkeypatch):
     assert found.v == 0 and np.sum(found.x**2) > 1
 
 
+def test_aggregate_bounds_the_largest_row_with_softmax_weights():
+    """KS of k equal rows is the row + ln(k)/ρ; in general max g ≤ KS ≤ max g + ln(k)/ρ, and
+    its gradient (the weights) matches central differences."""
+    rho = 2.0
+    assert local.aggregate(np.full(7, -4.0), rho)[0] == pytest.approx(-4.0 + np.log(7) / rho)
+    g = np.random.default_rng(0).uniform(-6.0, -3.0, 50)
+    ks, weights = local.aggregate(g, rho)
+    assert g.max() <= ks <= g.max() + np.log(g.size) / rho
+    assert weights.sum() == pytest.approx(1.0) and np.all(weights >= 0)
+    h = 1e-6
+    numeric = [(local.aggregate(g + h * e, rho)[0] - local.aggregate(g - h * e, rho)[0]) / (2 * h)
+               for e in np.eye(g.size)]
+    np.testing.assert_allclose(weights, numeric, atol=1e-8)
+    assert local.aggregate(np.append(g, np.nan), rho)[0] == np.inf
+
+
+def polygon(rows: int) -> problems.Problem:
+    """min −x₀ − x₁ in a regular polygon of inradius 1: rows 5 (a_i·x − 1) ≤ 0 with normals
+    a_i at angles 2πi/rows (a multiple of 8, so one of them is at 45°: f* = −√2 on that edge)."""
+    angles = 2 * np.pi * np.arange(rows) / rows
+    normals = np.column_stack([np.cos(angles), np.sin(angles)])
+
+    def derivatives(X):
+        return np.tile([-1.0, -1.0], (len(X), 1)), np.broadcast_to(5 * normals,
+                                                                   (len(X), rows, 2))
+
+    return problems.from_functions(lambda X: -X.sum(axis=1), lambda X: 5 * (X @ normals.T - 1),
+                                   [-2.0, -2.0], [2.0, 2.0], jacobian=derivatives)
+
+
+def spy_on_rows(monkeypatch) -> list[int]:
+    """The number of constraint rows SLSQP sees in each call of the local search."""
+    seen = []
+    real = local.minimize
+
+    def minimize(fun, x0, **options):
+        seen.append(options["constraints"][0]["fun"](x0).size)
+        return real(fun, x0, **options)
+
+    monkeypatch.setattr(local, "minimize", minimize)
+    return seen
+
+
+def test_local_search_aggregates_the_far_rows_and_keeps_them_feasible(monkeypatch):
+    """From the centre of a 160-gon every row is 5 below zero: SLSQP sees one aggregate row,
+    which keeps it strictly inside (KS ≥ max g). A second search from there sees the rows now
+    near one by one, and reaches f* = −√2; with screening off, one search does."""
+    p = polygon(160)
+    assert p.n_con > local.SCREENED_ROWS
+    seen = spy_on_rows(monkeypatch)
+    first = polish(Evaluations(p, None, None, None, 0.0), np.zeros(2), p.lower, p.upper, 100)
+    assert seen == [1]
+    assert first.v == 0 and np.all(p.evaluate(first.x)[1] < 0)
+    assert -np.sqrt(2) < first.f < -1.0
+    second = polish(Evaluations(p, None, None, None, 0.0), first.x, p.lower, p.upper, 100)
+    assert 1 < seen[1] < p.n_con
+    assert second.v == 0 and second.f == pytest.approx(-np.sqrt(2), abs=1e-8)
+    monkeypatch.setattr(local, "SCREENED_ROWS", p.n_con)
+    every = polish(Evaluations(p, None, None, None, 0.0), np.zeros(2), p.lower, p.upper, 100)
+    assert seen[2] == p.n_con
+    assert every.v == 0 and every.f == pytest.approx(-np.sqrt(2), abs=1e-8)
+
+
 @pytest.mark.parametrize("period", [0.0, 0.2])
 def test_local_search_runs_every_period_without_stagnation(period):
     """With stagnation out of reach, the local search runs only by local_period (its Jacobians

@@ -9,7 +9,8 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
   a process where the task's robot is built; and how many libraries that built (the task's
   numbers are inputs of the compiled code, so none);
 * **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): model §4
-  successes and the median wall time of ``repeats`` solves; IPOPT's iterations, time per
+  successes and the median wall time of ``repeats`` solves, each solver's NLP built before
+  (what an object's first solve adds, the cold first plan includes); IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
   Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: IPOPT's
   own default);
@@ -107,6 +108,7 @@ def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict
         "ipopt_derivative_share": float(np.median([b["derivative_time"] / b["time"]
                                                    for b in best]))})
     hybrid = Hybrid(ipopt={"hessian": hessian})
+    hybrid.ipopt.prepare(p)  # its own NLP solver, built as IPOPT's above: not in the timing
     runs = [hybrid.solve(p, seed=seed) for seed in range(repeats)]
     row.update({"hybrid_success": sum(r.success for r in runs),
                 "hybrid_s": float(np.median([r.wall_time for r in runs])),

@@ -28,18 +28,21 @@ the evaluations, and SLSQP sees every row."""
 
 NEAR = 3.0
 """Rows of the scaled G above −NEAR at an SLSQP start are near activity (a clearance row's
-unit is 5 cm); the others enter as one aggregate."""
+unit is 5 cm); the others enter as one aggregate, which stays inactive while they are all
+below −NEAR/2."""
 
 
-def aggregate(g: np.ndarray, rho: float) -> tuple[float, np.ndarray]:
-    """The Kreisselmeier–Steinhauser aggregate KS = max g + ln Σ exp(ρ (g − max g)) / ρ of
-    the rows g (k,), an upper bound of max g (so KS ≤ 0 keeps every row feasible) and smooth,
-    and its gradient ∂KS/∂g (k,): weights ≥ 0 that sum to 1. A non-finite row gives (inf, 0)."""
+def aggregate(g: np.ndarray, margin: float) -> tuple[float, np.ndarray]:
+    """One row for the rows g (k,): A = Σ max(0, g + margin)² − margin², and ∂A/∂g (k,).
+
+    A ≤ 0 only if every row is ≤ 0 (a row above 0 alone makes A positive), A = −margin² while
+    every row is below −margin, and A is continuously differentiable. It takes arithmetic alone,
+    so its bits are the same on every processor (numpy's exp would not be: :mod:`trajopt.libm`).
+    A non-finite row gives (inf, 0)."""
     if not np.all(np.isfinite(g)):
         return np.inf, np.zeros_like(g)
-    top = g.max()
-    e = np.exp(rho * (g - top))
-    return float(top + np.log(e.sum()) / rho), e / e.sum()
+    excess = np.maximum(g + margin, 0.0)
+    return float(excess @ excess - margin * margin), 2 * excess
 
 
 def repair_step(G: np.ndarray, J: np.ndarray) -> np.ndarray:
@@ -114,24 +117,22 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
 
     def rows_from(start: np.ndarray) -> list[dict]:
         """SLSQP's constraints for a search from ``start``: every row, or (above
-        SCREENED_ROWS rows) those near activity at ``start`` and the aggregate of the others,
-        with ρ such that it starts at least NEAR/2 below zero."""
+        SCREENED_ROWS rows) those near activity at ``start`` and the aggregate of the others."""
         if ev.problem.n_con == 0:
             return []
         far = values(start)[2][0] <= -NEAR  # a non-finite row is near
         if ev.problem.n_con <= SCREENED_ROWS or np.count_nonzero(far) < 2:
             return [{"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
         near = ~far
-        rho = 2 * np.log(np.count_nonzero(far)) / NEAR
 
         def screened(x):
             g = values(x)[2][0]
-            return np.nan_to_num(-np.append(g[near], aggregate(g[far], rho)[0]), nan=-1e300,
+            return np.nan_to_num(-np.append(g[near], aggregate(g[far], NEAR / 2)[0]), nan=-1e300,
                                  neginf=-1e300)
 
         def screened_jacobian(x):
             dG = derivatives(x)[1]
-            weights = aggregate(values(x)[2][0][far], rho)[1]
+            weights = aggregate(values(x)[2][0][far], NEAR / 2)[1]
             return -np.vstack([dG[near], weights @ dG[far]])
 
         return [{"type": "ineq", "fun": screened, "jac": screened_jacobian}]

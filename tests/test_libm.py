@@ -53,6 +53,8 @@ def test_functions_broadcast_and_keep_the_c_librarys_special_values():
 DIGEST = """
 import hashlib, numpy as np, problems
 from problems.benchmarks import BENCHMARKS
+from solvers.evaluation import Evaluations
+from solvers.local import polish
 from trajopt import codegen, pinocchio_reference as ref
 from trajopt.bezier import bernstein, derivative_basis
 from trajopt.trajectory import Trajectory
@@ -74,6 +76,15 @@ p = problems.get("single_arm_reach", compiled=False)
 cp = rng.uniform(-1.0, 1.0, (p.robot.n_joints, p.options.degree + 1))
 h.update(ref.attitude_loop(p.robot, cp, 10).tobytes())
 h.update(codegen._source([p.transcription.evaluator], ())[2].encode())
+normals = rng.normal(size=(150, 6))
+offsets = rng.uniform(1.0, 30.0, 150)  # most rows far from active: the local search aggregates
+box = problems.from_functions(
+    lambda X: ((X - 3.0) ** 2).sum(axis=1),
+    lambda X: X @ normals.T + 0.1 * (X * X).sum(axis=1)[:, None] - offsets,
+    [-5.0] * 6, [5.0] * 6,
+    jacobian=lambda X: (2 * (X - 3.0), normals[None] + 0.2 * X[:, None, :]))
+h.update(polish(Evaluations(box, None, None, None, 0.0), np.zeros(6), box.lower, box.upper,
+                100).x.tobytes())
 print(h.hexdigest())
 """
 
@@ -90,10 +101,11 @@ def digest(disabled: list[str]) -> str:
 
 @pytest.mark.skipif(not VECTOR_CODE, reason="numpy runs no processor-specific code here")
 def test_numbers_are_those_of_numpy_without_its_vector_code():
-    """Benchmarks, Bézier bases, the attitude angle, the reference's Magnus steps and the C
-    generated for a scenario: the same bits with all of numpy's processor-specific code, with
-    that of AVX-512 switched off (as on an AVX2 processor) and with its baseline code only
-    (with its AVX-512 code, ``tau ** k`` put other constants into the generated C)."""
+    """Benchmarks, Bézier bases, the attitude angle, the reference's Magnus steps, the C
+    generated for a scenario and the swarm's local search with far rows aggregated: the same
+    bits with all of numpy's processor-specific code, with that of AVX-512 switched off (as on
+    an AVX2 processor) and with its baseline code only (with its AVX-512 code, ``tau ** k`` put
+    other constants into the generated C, and an aggregate by ``exp`` moved the search)."""
     native = digest([])
     assert digest(AVX512) == native
     assert digest(VECTOR_CODE) == native

@@ -282,20 +282,23 @@ def test_local_search_falls_back_to_the_constraints_alone(monkeypatch):
     assert found.v == 0 and np.sum(found.x**2) > 1
 
 
-def test_aggregate_bounds_the_largest_row_with_softmax_weights():
-    """KS of k equal rows is the row + ln(k)/ρ; in general max g ≤ KS ≤ max g + ln(k)/ρ, and
-    its gradient (the weights) matches central differences."""
-    rho = 2.0
-    assert local.aggregate(np.full(7, -4.0), rho)[0] == pytest.approx(-4.0 + np.log(7) / rho)
-    g = np.random.default_rng(0).uniform(-6.0, -3.0, 50)
-    ks, weights = local.aggregate(g, rho)
-    assert g.max() <= ks <= g.max() + np.log(g.size) / rho
-    assert weights.sum() == pytest.approx(1.0) and np.all(weights >= 0)
+def test_aggregate_is_positive_exactly_when_a_row_is_and_inactive_far_from_zero():
+    """A = Σ max(0, g + m)² − m²: −m² while every row is below −m; 0 for one row at 0 (the
+    others below −m), positive as soon as any row is above 0; its gradient matches central
+    differences."""
+    m = 1.5
+    value, weights = local.aggregate(np.full(7, -2.0), m)
+    assert value == -m * m and not weights.any()
+    assert local.aggregate(np.array([0.0, -4.0, -9.0]), m)[0] == 0.0
+    rng = np.random.default_rng(0)
+    for g in rng.uniform(-3.0, 0.1, (200, 20)):  # A ≤ 0 keeps every row feasible
+        assert local.aggregate(g, m)[0] > 0 or g.max() <= 0
+    g = rng.uniform(-2.0, 0.0, 50)
     h = 1e-6
-    numeric = [(local.aggregate(g + h * e, rho)[0] - local.aggregate(g - h * e, rho)[0]) / (2 * h)
+    numeric = [(local.aggregate(g + h * e, m)[0] - local.aggregate(g - h * e, m)[0]) / (2 * h)
                for e in np.eye(g.size)]
-    np.testing.assert_allclose(weights, numeric, atol=1e-8)
-    assert local.aggregate(np.append(g, np.nan), rho)[0] == np.inf
+    np.testing.assert_allclose(local.aggregate(g, m)[1], numeric, atol=1e-7)
+    assert local.aggregate(np.append(g, np.nan), m)[0] == np.inf
 
 
 def polygon(rows: int) -> problems.Problem:

@@ -18,6 +18,17 @@ from trajopt.rollout import Rollout
 
 THETA0_ARM = np.deg2rad([0.0, 45.0, 0.0, -90.0, 0.0, 45.0, 0.0])
 
+try:  # numpy ≥ 2
+    from numpy._core import _multiarray_umath as _umath
+except ImportError:  # numpy 1.x
+    from numpy.core import _multiarray_umath as _umath
+
+NUMPY_VECTOR_CODE = [f for f in _umath.__cpu_dispatch__ if _umath.__cpu_features__.get(f)]
+"""numpy's processor-specific code paths that this processor runs (X86_V3, X86_V4, ...)."""
+NUMPY_AVX512 = [f for f in NUMPY_VECTOR_CODE if f.startswith(("X86_V4", "AVX512"))]
+"""Those of them that need AVX-512: without them (``NPY_DISABLE_CPU_FEATURES``) numpy runs what
+it runs on an AVX2 processor."""
+
 
 @functools.cache
 def robot(name: str) -> Robot:

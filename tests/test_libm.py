@@ -10,18 +10,10 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import NUMPY_AVX512 as AVX512
+from conftest import NUMPY_VECTOR_CODE as VECTOR_CODE
 
 from trajopt import libm
-
-try:  # numpy ≥ 2
-    from numpy._core import _multiarray_umath as _umath
-except ImportError:  # numpy 1.x
-    from numpy.core import _multiarray_umath as _umath
-
-VECTOR_CODE = [f for f in _umath.__cpu_dispatch__ if _umath.__cpu_features__.get(f)]
-"""numpy's processor-specific code paths that this processor runs (X86_V3, X86_V4, ...)."""
-AVX512 = [f for f in VECTOR_CODE if f.startswith(("X86_V4", "AVX512"))]
-"""Those of them that need AVX-512: without them numpy runs what it runs on an AVX2 processor."""
 
 RNG = np.random.default_rng(7)
 X = RNG.uniform(-4.0, 4.0, 2000)

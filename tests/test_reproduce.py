@@ -5,8 +5,9 @@ Regenerate them, after a change that moves the numbers, with
 would otherwise be kept: a sweep resumes).
 
 The slow test runs the experiment as another processor would: OpenBLAS told to choose other
-kernels (``OPENBLAS_CORETYPE=Sandybridge``, which :mod:`trajopt.blas` must override) and the
-generated code built for SSE2 instead of AVX2 or AVX-512 (``TRAJOPT_SIMD=sse2``). Every column
+kernels (``OPENBLAS_CORETYPE=Sandybridge``, which :mod:`trajopt.blas` must override), the
+generated code built for SSE2 instead of AVX2 or AVX-512 (``TRAJOPT_SIMD=sse2``) and numpy's
+AVX-512 code switched off, as on an AVX2 processor (``NPY_DISABLE_CPU_FEATURES``). Every column
 but the wall time must equal the committed one exactly.
 """
 
@@ -20,11 +21,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import NUMPY_AVX512
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "paper-quick" / "tables"
 KEYS = ["scenario", "solver"]
 NOT_COMPARED = ["wall_time_s"]  # machine and load dependent
 ANOTHER_PROCESSOR = {"OPENBLAS_CORETYPE": "Sandybridge", "TRAJOPT_SIMD": "sse2"}
+if NUMPY_AVX512:  # numpy's own code for exp, log, power ... on this processor
+    ANOTHER_PROCESSOR["NPY_DISABLE_CPU_FEATURES"] = " ".join(NUMPY_AVX512)
 
 
 def summary_differences(new: pd.DataFrame, old: pd.DataFrame) -> list[str]:

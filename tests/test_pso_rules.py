@@ -330,8 +330,9 @@ def spy_on_rows(monkeypatch) -> list[int]:
 
 def test_local_search_aggregates_the_far_rows_and_keeps_them_feasible(monkeypatch):
     """From the centre of a 160-gon every row is 5 below zero: SLSQP sees one aggregate row,
-    which keeps it strictly inside (KS ≥ max g). A second search from there sees the rows now
-    near one by one, and reaches f* = −√2; with screening off, one search does."""
+    which keeps it strictly inside (the rows around the optimal edge share its margin). A second
+    search from there sees the rows now near one by one, and reaches f* = −√2; with screening
+    off, one search does."""
     p = polygon(160)
     assert p.n_con > local.SCREENED_ROWS
     seen = spy_on_rows(monkeypatch)

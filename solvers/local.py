@@ -111,9 +111,12 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
         f = values(x)[1][0]
         return f if np.isfinite(f) else 1e300
 
-    def con(x):  # with a margin, SLSQP's linearised rows are often incompatible on scenarios
-        g = values(x)[2][0]
+    def slsqp_rows(g: np.ndarray) -> np.ndarray:
+        """Rows g ≤ 0 as SLSQP's −g ≥ 0, a non-finite row as violated."""
         return np.nan_to_num(-g, nan=-1e300, neginf=-1e300)
+
+    def con(x):  # with a margin, SLSQP's linearised rows are often incompatible on scenarios
+        return slsqp_rows(values(x)[2][0])
 
     def rows_from(start: np.ndarray) -> list[dict]:
         """SLSQP's constraints for a search from ``start``: every row, or (above
@@ -127,8 +130,7 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
 
         def screened(x):
             g = values(x)[2][0]
-            return np.nan_to_num(-np.append(g[near], aggregate(g[far], NEAR / 2)[0]), nan=-1e300,
-                                 neginf=-1e300)
+            return slsqp_rows(np.append(g[near], aggregate(g[far], NEAR / 2)[0]))
 
         def screened_jacobian(x):
             dG = derivatives(x)[1]

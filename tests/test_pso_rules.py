@@ -282,7 +282,7 @@ def test_local_search_falls_back_to_the_constraints_alone(monkeypatch):
     assert found.v == 0 and np.sum(found.x**2) > 1
 
 
-def test_aggregate_is_positive_exactly_when_a_row_is_and_inactive_far_from_zero():
+def test_aggregate_is_positive_when_a_row_is_and_inactive_far_from_zero():
     """A = Σ max(0, g + m)² − m²: −m² while every row is below −m; 0 for one row at 0 (the
     others below −m), positive as soon as any row is above 0; its gradient matches central
     differences."""

@@ -9,8 +9,9 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
   a process where the task's robot is built; and how many libraries that built (the task's
   numbers are inputs of the compiled code, so none);
 * **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): model §4
-  successes and the median wall time of ``repeats`` solves, each solver's NLP built before
-  (what an object's first solve adds, the cold first plan includes); IPOPT's iterations, time per
+  successes and the median wall time of ``repeats`` solves, each solver's NLP built before the
+  timed solves (the one-off cost of an object's first solve, which the cold first plan
+  includes); IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
   Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: IPOPT's
   own default);

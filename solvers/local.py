@@ -23,8 +23,10 @@ SCREENED_ROWS = 100
 """With more constraint rows than this, SLSQP sees the rows near activity one by one and the
 far ones as one aggregate (:func:`aggregate`), as trajectory optimisers keep only the collision
 pairs near contact: its subproblem's cost grows with its rows, and a scenario has hundreds of
-clearance rows, most of them far from active. With fewer rows the subproblem is cheap next to
-the evaluations, and SLSQP sees every row."""
+clearance rows, most of them far from active. The aggregate is stricter than its rows (several
+of them near 0 together make it positive), so a far row cannot become active within one
+search; the next search, which screens again from its own start, can take it. With fewer rows
+the subproblem is cheap next to the evaluations, and SLSQP sees every row."""
 
 NEAR = 3.0
 """Rows of the scaled G above −NEAR at an SLSQP start are near activity (a clearance row's
@@ -35,8 +37,9 @@ below −NEAR/2."""
 def aggregate(g: np.ndarray, margin: float) -> tuple[float, np.ndarray]:
     """One row for the rows g (k,): A = Σ max(0, g + margin)² − margin², and ∂A/∂g (k,).
 
-    A ≤ 0 only if every row is ≤ 0 (a row above 0 alone makes A positive), A = −margin² while
-    every row is below −margin, and A is continuously differentiable. It takes arithmetic alone,
+    A ≤ 0 only if every row is ≤ 0 (a row above 0 alone makes A positive), but not conversely
+    (several rows near 0 together make A positive); A = −margin² while every row is at or
+    below −margin, and A is continuously differentiable. It takes arithmetic alone,
     so its bits are the same on every processor (numpy's exp would not be: :mod:`trajopt.libm`).
     A non-finite row gives (inf, 0)."""
     if not np.all(np.isfinite(g)):
@@ -120,12 +123,17 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
 
     def rows_from(start: np.ndarray) -> list[dict]:
         """SLSQP's constraints for a search from ``start``: every row, or (above
-        SCREENED_ROWS rows) those near activity at ``start`` and the aggregate of the others."""
+        SCREENED_ROWS rows, at least two of them far at ``start``) those near activity at
+        ``start`` and the aggregate of the others."""
         if ev.problem.n_con == 0:
             return []
-        far = values(start)[2][0] <= -NEAR  # a non-finite row is near
-        if ev.problem.n_con <= SCREENED_ROWS or np.count_nonzero(far) < 2:
-            return [{"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
+        every = [{"type": "ineq", "fun": con, "jac": lambda x: -derivatives(x)[1]}]
+        if ev.problem.n_con <= SCREENED_ROWS:
+            return every
+        # Evaluations makes a row with a non-finite entry +inf throughout: near, never far
+        far = values(start)[2][0] <= -NEAR
+        if np.count_nonzero(far) < 2:
+            return every
         near = ~far
 
         def screened(x):
@@ -135,7 +143,7 @@ def polish(ev: Evaluations, x0: np.ndarray, lower: np.ndarray, upper: np.ndarray
         def screened_jacobian(x):
             dG = derivatives(x)[1]
             weights = aggregate(values(x)[2][0][far], NEAR / 2)[1]
-            return -np.vstack([dG[near], weights @ dG[far]])
+            return -np.vstack([dG[near], np.nan_to_num(weights @ dG[far])])
 
         return [{"type": "ineq", "fun": screened, "jac": screened_jacobian}]
 

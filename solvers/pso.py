@@ -229,8 +229,8 @@ class ConstrainedPSO:
         repair [True]: each infeasible particle, with probability repair_probability [0.05]
         per iteration, takes up to repair_steps [3] Gauss–Newton steps Δx = −J⁺ΔC on its
         violated constraints. local_search [True]: SLSQP, at most local_iterations [100]
-        iterations (above 100 constraint rows, on those near activity at its start and one
-        aggregate of the others: :data:`~solvers.local.SCREENED_ROWS`), then Gauss–Newton
+        iterations (with more constraint rows than :data:`~solvers.local.SCREENED_ROWS`, on
+        those near activity at its start and one aggregate of the others), then Gauss–Newton
         repair of its last iterate (an infeasible start is repaired first; if nothing it
         found is feasible, SLSQP once more on the constraints alone,
         :func:`~solvers.local.polish`); it runs on stagnation and,

@@ -315,37 +315,45 @@ def polygon(rows: int) -> problems.Problem:
                                    [-2.0, -2.0], [2.0, 2.0], jacobian=derivatives)
 
 
-def spy_on_rows(monkeypatch) -> list[int]:
-    """The number of constraint rows SLSQP sees in each call of the local search."""
-    seen = []
+def spy_on_rows(monkeypatch) -> list[tuple]:
+    """(the constraint SLSQP is given, its start, its result) of each call of the local search."""
+    calls = []
     real = local.minimize
 
     def minimize(fun, x0, **options):
-        seen.append(options["constraints"][0]["fun"](x0).size)
-        return real(fun, x0, **options)
+        found = real(fun, x0, **options)
+        calls.append((options["constraints"][0], np.array(x0, dtype=float), found))
+        return found
 
     monkeypatch.setattr(local, "minimize", minimize)
-    return seen
+    return calls
 
 
 def test_local_search_aggregates_the_far_rows_and_keeps_them_feasible(monkeypatch):
     """From the centre of a 160-gon every row is 5 below zero: SLSQP sees one aggregate row,
-    which keeps it strictly inside (the rows around the optimal edge share its margin). A second
-    search from there sees the rows now near one by one, and reaches f* = −√2; with screening
-    off, one search does."""
+    which keeps it strictly inside, by its own steps (the rows around the optimal edge share
+    its margin). A second search from there sees the rows now near one by one, with the
+    aggregate's Jacobian that of its value, and reaches f* = −√2; with screening off, one
+    search does."""
     p = polygon(160)
     assert p.n_con > local.SCREENED_ROWS
-    seen = spy_on_rows(monkeypatch)
+    calls = spy_on_rows(monkeypatch)
     first = polish(Evaluations(p, None, None, None, 0.0), np.zeros(2), p.lower, p.upper, 100)
-    assert seen == [1]
-    assert first.v == 0 and np.all(p.evaluate(first.x)[1] < 0)
-    assert -np.sqrt(2) < first.f < -1.0
+    rows, _, found = calls[0]
+    assert len(calls) == 1 and rows["fun"](np.zeros(2)).size == 1
+    assert found.status == 0 and np.all(p.evaluate(found.x)[1] < 0)  # SLSQP's, not a repair's
+    assert first.v == 0 and -np.sqrt(2) + 0.05 < first.f < -1.0
     second = polish(Evaluations(p, None, None, None, 0.0), first.x, p.lower, p.upper, 100)
-    assert 1 < seen[1] < p.n_con
+    rows, start, _ = calls[1]
+    assert 1 < rows["fun"](start).size < p.n_con
+    h = 1e-7
+    numeric = np.column_stack([(rows["fun"](start + h * e) - rows["fun"](start - h * e)) / (2 * h)
+                               for e in np.eye(2)])
+    np.testing.assert_allclose(rows["jac"](start), numeric, rtol=1e-6, atol=1e-6)
     assert second.v == 0 and second.f == pytest.approx(-np.sqrt(2), abs=1e-8)
     monkeypatch.setattr(local, "SCREENED_ROWS", p.n_con)
     every = polish(Evaluations(p, None, None, None, 0.0), np.zeros(2), p.lower, p.upper, 100)
-    assert seen[2] == p.n_con
+    assert calls[2][0]["fun"](np.zeros(2)).size == p.n_con
     assert every.v == 0 and every.f == pytest.approx(-np.sqrt(2), abs=1e-8)
 
 

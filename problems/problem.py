@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -38,12 +39,31 @@ class NLP:
     n_var: int  # size of the problem's x
     p: ca.MX = dataclass_field(default_factory=lambda: ca.MX.sym("p", 0))
     p_value: np.ndarray = dataclass_field(default_factory=lambda: np.zeros(0))
-    derivatives: dict[str, ca.Function] | None = None
-    """Exact ``grad_f``, ``jac_g`` and ``hess_lag`` with the signatures of IPOPT's nlpsol,
-    cheaper than CasADi's differentiation of f and g (:mod:`problems.derivatives`); None:
-    CasADi's."""
-    hessian_parts: HessianParts | None = None
-    """The pieces of ``derivatives["hess_lag"]``, for compiling them side by side."""
+    structure: str = ""
+    """SHA-256 of the graphs that the NLP's derivatives and compiled code are made from (f
+    and g of z and p, and what :attr:`derivatives` is built from): equal for NLPs that differ
+    only in their numbers, so a solver can share what it built for one with the others
+    without generating their code; "" for an NLP that does not say."""
+    derive: Callable[[], tuple[dict[str, ca.Function], HessianParts] | None] | None = \
+        dataclass_field(default=None, repr=False, compare=False)
+    """Builds (:attr:`derivatives`, :attr:`hessian_parts`) when first asked for (a third of
+    a second for a scenario); None or returning None: CasADi's derivatives."""
+
+    @cached_property
+    def _derived(self) -> tuple[dict[str, ca.Function], HessianParts] | None:
+        return None if self.derive is None else self.derive()
+
+    @property
+    def derivatives(self) -> dict[str, ca.Function] | None:
+        """Exact ``grad_f``, ``jac_g`` and ``hess_lag`` with the signatures of IPOPT's
+        nlpsol, cheaper than CasADi's differentiation of f and g (:mod:`problems.derivatives`);
+        None: CasADi's."""
+        return None if self._derived is None else self._derived[0]
+
+    @property
+    def hessian_parts(self) -> HessianParts | None:
+        """The pieces of ``derivatives["hess_lag"]``, for compiling them side by side."""
+        return None if self._derived is None else self._derived[1]
 
     def to_z(self, x: np.ndarray, tf: float | None) -> np.ndarray:
         """NLP variables for a problem point x executed in tf seconds."""

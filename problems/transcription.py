@@ -21,11 +21,13 @@ Constraint rows (G ≤ 0, dimensionless), in order:
 
 from __future__ import annotations
 
+import hashlib
+
 import casadi as ca
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from problems.derivatives import Lift, Lifted, blocks, derivatives
+from problems.derivatives import HessianParts, Lift, Lifted, blocks, derivatives
 from problems.obstacles import TargetClearances
 from problems.options import Options
 from problems.parameters import Parameters, task_numbers
@@ -422,16 +424,31 @@ class BezierShooting:
         else:  # f and g do not depend on t_f: pass the rule's, as evaluate does
             z = x
             at = (x, bz.execution_time(x, self.curve), p)
-        exact = parts = None
+        f, g = terms(*at)
+        graphs = [ca.Function("nlp", [z, p], [f, g])]
+        derive = None
         if separable:
             lifted = ca.Function("nlp_lifted", [x, tf, p, *symbols], [lifted_cost, lifted_rows],
                                  {"max_num_dir": 1})
             inputs = ca.Function("nlp_lifted_inputs", [x, tf, p], args).call(list(at))
-            found = derivatives(z, p, *lifted(*at, *symbols), [
-                Lifted(item.kernel, item.n, (u,), item.out, item.derivatives)
-                for item, u in zip(lift.lifted, inputs, strict=True)])
-            exact, parts = found or (None, None)
-        return NLP(z, *terms(*at), lbz, ubz, n_var, p, self.parameters.values, exact, parts)
+            items = [Lifted(item.kernel, item.n, (u,), item.out, item.derivatives)
+                     for item, u in zip(lift.lifted, inputs, strict=True)]
+            lifted_terms = lifted(*at, *symbols)
+
+            def derive() -> tuple[dict[str, ca.Function], HessianParts] | None:
+                return derivatives(z, p, *lifted_terms, items)
+
+            # everything derivatives() is built from: the lifted graph, each kernel and the
+            # kernel's own derivatives
+            graphs.append(ca.Function("nlp_lifted", [z, p, *symbols],
+                                      [*lifted_terms, *inputs]))
+            for item in items:
+                graphs += [item.kernel, *(item.derivatives or ())[:2]]
+        digest = hashlib.sha256()
+        for graph in graphs:
+            digest.update(graph.serialize().encode())
+        return NLP(z, f, g, lbz, ubz, n_var, p, self.parameters.values, digest.hexdigest(),
+                   derive)
 
     def _nlp_rows(self, x: ca.MX, tf: ca.MX, mapped: Mapper,
                   pairwise: bool) -> tuple[ca.MX, ca.MX]:

@@ -11,15 +11,18 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import threading
 import time
+from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import casadi as ca
 import numpy as np
 
 from problems.derivatives import HessianParts
-from problems.problem import Problem
+from problems.problem import NLP, Problem
 from solvers.feasibility import best_index, violation
 from solvers.modified_hessian import ModifiedHessian
 from solvers.result import Result, judge
@@ -85,6 +88,40 @@ FUNCTIONS = ("nlp_f", "nlp_g")
 SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
+class SharedSolvers:
+    """IPOPT's nlpsol Functions by NLP structure and settings, in this process: a new task of a
+    structure solved before (other goals, another start) takes the solver built for it and
+    generates, compiles and loads nothing. The key is :attr:`~problems.problem.NLP.structure`
+    (a digest of the graphs the code is generated from, so as exact as the code itself) with
+    the solver's settings. Solves take turns under :data:`CASADI_LOCK`, so problems can share
+    one nlpsol. The ``size`` last used are kept."""
+
+    def __init__(self, size: int = 16) -> None:
+        self.size = size
+        self._solvers: OrderedDict[tuple, ca.Function] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: tuple, build: Callable[[], ca.Function]) -> ca.Function:
+        """The solver of ``key``, from ``build()`` the first time. Nothing is held while it
+        builds (a sweep prepares under :data:`CASADI_LOCK`, which building takes): two threads
+        that ask for a new key at once both build it (the disk cache compiles it once), and
+        the first to finish is kept."""
+        with self._lock:
+            if key in self._solvers:
+                self._solvers.move_to_end(key)
+                return self._solvers[key]
+        solver = build()
+        with self._lock:
+            solver = self._solvers.setdefault(key, solver)
+            while len(self._solvers) > self.size:
+                self._solvers.popitem(last=False)
+        return solver
+
+
+SHARED = SharedSolvers()
+"""The process's :class:`SharedSolvers`, which every :class:`Ipopt` uses."""
+
+
 class Ipopt:
     """IPOPT with exact derivatives, from the default guess, a given x0 or multistart.
 
@@ -107,7 +144,8 @@ class Ipopt:
     generated as C into libraries that gcc builds side by side (the Hessian's terms a
     library each, its kernels' curvature at -Og, the rest at -O1), once per robot and
     structure of the task, and cached on disk: the task's numbers are its parameters, so a
-    new goal compiles nothing);
+    new goal compiles nothing; in one process the nlpsol of one structure and settings is
+    shared (:data:`SHARED`), so a new goal generates no code either);
     ipopt_options [None] (more IPOPT options, passed through).
     """
 
@@ -120,7 +158,8 @@ class Ipopt:
 
     def prepare(self, problem: Problem) -> None:
         """Build ``problem``'s NLP solver now (its derivatives compiled, or loaded from the
-        cache), as the first :meth:`solve` would: a problem IPOPT cannot take fails here, and
+        cache; or the one of its structure this process has: :data:`SHARED`), as the first
+        :meth:`solve` would: a problem IPOPT cannot take fails here, and
         parallel runs do not compile the same code twice. The problem's own compiled code
         (what ``evaluate`` runs, needed at the end of a solve) builds beside it, in the
         background."""
@@ -165,14 +204,26 @@ class Ipopt:
         # one direction per derivative sweep: each map'd SX kernel then has one forward and
         # one forward-over-adjoint derivative, where four directions (CasADi's default 64
         # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
-        # the task's numbers are the parameters p: NLPs of one structure share their code
+        # the task's numbers are the parameters p: NLPs of one structure share their code,
+        # and in one process their nlpsol (SHARED)
         settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
-        needed = [(option, name) for option, name in DERIVATIVES
-                  if option != "hess_lag" or o.hessian != "limited-memory"]
         if o.hessian == "modified":
             symmetric.prepare()  # its gcc run now, not inside the first solve (under the lock)
         with CASADI_LOCK:
             nlp = problem.nlp()
+        if not nlp.structure:
+            return problem, nlp, self._nlpsol(nlp, settings, key)
+        shared = (nlp.structure, o.hessian, o.compiled,
+                  json.dumps(settings, sort_keys=True, default=repr))
+        return problem, nlp, SHARED.get(shared, lambda: self._nlpsol(nlp, settings, key))
+
+    def _nlpsol(self, nlp: NLP, settings: dict, key: int) -> ca.Function:
+        """IPOPT's nlpsol of ``nlp`` with ``settings``, its derivatives compiled (or loaded
+        from the disk cache) as the options say."""
+        o = self.options
+        needed = [(option, name) for option, name in DERIVATIVES
+                  if option != "hess_lag" or o.hessian != "limited-memory"]
+        with CASADI_LOCK:
             oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],
                                  ["f", "g"], {"max_num_dir": 1})
             # the problem's own exact derivatives where it has them (cheaper than CasADi's
@@ -195,10 +246,9 @@ class Ipopt:
         # to, but for the multipliers of p (lam_p), which no one here reads
         compiled = dict(zip(names, functions[1:], strict=True))
         with CASADI_LOCK:
-            solver = ca.nlpsol(f"ipopt_{key}", "ipopt", functions[0],
-                               {**settings, **compiled, "no_nlp_grad": True,
-                                "calc_lam_p": False})
-        return problem, nlp, solver
+            return ca.nlpsol(f"ipopt_{key}", "ipopt", functions[0],
+                             {**settings, **compiled, "no_nlp_grad": True,
+                              "calc_lam_p": False})
 
     def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:

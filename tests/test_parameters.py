@@ -84,3 +84,39 @@ def test_the_planning_benchmark_states_new_numbers_of_the_same_structure(name):
     moved = [k for k in mine if not np.array_equal(mine[k], theirs[k])]
     assert {"theta0", "sample_offsets"} <= set(moved)
     assert {"goal_pos", "goal_rot"} <= set(moved) or "target_precession" in moved
+
+
+def test_the_nlp_structure_names_the_graph_not_the_numbers():
+    from experiments.bench_planning import new_task
+
+    p = problems.get("single_arm_reach", compiled=False)
+    q = problems.ScenarioProblem(new_task(p), compiled=False)
+    structure = p.nlp().structure
+    assert len(structure) == 64 and q.nlp().structure == structure
+    sc = p.scenario
+    for changed in ({"steps": 19}, {"check_times": 20}):  # the graph's size
+        assert problems.ScenarioProblem(sc, compiled=False, **changed).nlp().structure \
+            != structure
+    import dataclasses  # a constant of a kernel: the capsules' radius
+
+    thicker = dataclasses.replace(sc, capsule_radius=sc.capsule_radius + 0.01)
+    assert problems.ScenarioProblem(thicker, compiled=False).nlp().structure != structure
+
+
+def test_a_new_task_solves_on_the_shared_nlp_solver_as_on_its_own(monkeypatch):
+    from experiments.bench_planning import new_task
+    from solvers import ipopt
+
+    p = problems.get("single_arm_reach")
+    q = problems.ScenarioProblem(new_task(p))
+    first = Ipopt().solve(p)
+    solver = Ipopt().nlpsol(p)[1]
+    shared = Ipopt().solve(q)
+    assert Ipopt().nlpsol(q)[1] is solver
+    again = Ipopt().solve(p)  # q's numbers are not left behind in the shared solver
+    assert again.x.tobytes() == first.x.tobytes() and again.nit == first.nit
+    monkeypatch.setattr(ipopt, "SHARED", ipopt.SharedSolvers())
+    alone = Ipopt().solve(q)
+    assert Ipopt().nlpsol(q)[1] is not solver
+    assert alone.x.tobytes() == shared.x.tobytes() and alone.nit == shared.nit
+    assert shared.success and np.abs(shared.x - first.x).max() > 1e-3

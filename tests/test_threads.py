@@ -118,3 +118,23 @@ def test_ipopt_prepares_its_libraries_side_by_side_under_casadis_lock():
     assert not worker.is_alive(), "Ipopt.prepare under CASADI_LOCK did not finish"
     assert not errors, errors
     assert Ipopt().solve(p).success
+
+
+def test_shared_solvers_give_every_thread_the_first_solver_kept_and_keep_the_last_used():
+    from solvers.ipopt import SharedSolvers
+
+    shared, built = SharedSolvers(size=2), []
+
+    def build(key: str) -> object:
+        built.append(key)
+        return object()
+
+    got = hammer(lambda k: shared.get(("a",), lambda: build("a")))
+    assert all(r[0] is got[0][0] for r in got)  # one solver, however many were built
+    assert shared.get(("a",), lambda: build("again")) is got[0][0] and "again" not in built
+    shared.get(("b",), lambda: build("b"))
+    shared.get(("a",), lambda: build("a2"))  # a is now the last used
+    shared.get(("c",), lambda: build("c"))  # so b goes
+    assert shared.get(("a",), lambda: build("a3")) is got[0][0]
+    shared.get(("b",), lambda: build("b2"))
+    assert built[-1] == "b2" and "a2" not in built and "a3" not in built

@@ -6,11 +6,13 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
 
 * **new task**: seconds from stating a task with goals (and θ₀) never used before to its first
   ``evaluate`` (of the box's centre; a solve's default guess, a fixed-base IK, comes on top), in
-  a process where the task's robot is built; and how many libraries that built (the task's
-  numbers are inputs of the compiled code, so none);
+  a process where the task's robot is built; then to its plan by a new :class:`Ipopt` object
+  from the default guess (the NLP solver of the built task's structure is shared, so nothing is
+  generated: the turn of a user's loop of moving a goal and planning again); and how many
+  libraries that built (the task's numbers are inputs of the compiled code, so none);
 * **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): model §4
   successes and the median wall time of ``repeats`` solves, each solver's NLP built before the
-  timed solves (the one-off cost of an object's first solve, which the cold first plan
+  timed solves (the one-off cost of the first solve of a structure, which the cold first plan
   includes); IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
   Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: IPOPT's
@@ -96,7 +98,11 @@ def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict
     start = time.perf_counter()
     q = ScenarioProblem(new_task(p))  # the scenario's option defaults, as p's
     q.evaluate((q.lower + q.upper) / 2)
-    row = {"task": task, "hessian": hessian, "new_task_s": time.perf_counter() - start,
+    evaluated = time.perf_counter()
+    plan = Ipopt(hessian=hessian).solve(q)  # a new object: the NLP solver is p's (shared)
+    row = {"task": task, "hessian": hessian, "new_task_s": evaluated - start,
+           "new_task_plan_s": time.perf_counter() - start,
+           "new_task_plan_success": bool(plan.success),
            "new_task_builds": len(libraries() - before)}
     runs = [ipopt.solve(p) for _ in range(repeats)]
     best = [r.info["starts"][r.info["best_start"]] for r in runs]
@@ -109,7 +115,7 @@ def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict
         "ipopt_derivative_share": float(np.median([b["derivative_time"] / b["time"]
                                                    for b in best]))})
     hybrid = Hybrid(ipopt={"hessian": hessian})
-    hybrid.ipopt.prepare(p)  # its own NLP solver, built as IPOPT's above: not in the timing
+    hybrid.ipopt.prepare(p)  # IPOPT's NLP solver above (same structure and settings)
     runs = [hybrid.solve(p, seed=seed) for seed in range(repeats)]
     row.update({"hybrid_success": sum(r.success for r in runs),
                 "hybrid_s": float(np.median([r.wall_time for r in runs])),
@@ -144,7 +150,7 @@ def cold_child(task: str, hessian: str) -> None:
 
 COLUMNS = {
     "task": "task", "hessian": "IPOPT's Hessian", "new_task_s": "new task → evaluate (s)",
-    "new_task_builds": "builds",
+    "new_task_plan_s": "new task → IPOPT's plan (s)", "new_task_builds": "builds",
     "ipopt_success": "IPOPT k/n", "ipopt_s": "IPOPT (s)", "ipopt_iterations": "iterations",
     "ipopt_ms_per_iteration": "ms/iteration", "ipopt_derivative_share": "in derivatives",
     "hybrid_success": "Hybrid k/n", "hybrid_s": "Hybrid (s)", "hybrid_pso_s": "its swarm (s)",
@@ -161,6 +167,8 @@ def table(rows: list[dict]) -> str:
             return f"{value}/{row['runs']}"
         if key == "ipopt_derivative_share":
             return f"{100 * value:.0f} %"
+        if key == "new_task_plan_s" and not row["new_task_plan_success"]:
+            return f"{value:.2f} (failed)"
         if isinstance(value, float):
             return f"{value:.2f}" if value < 10 else f"{value:.1f}"
         return str(value)

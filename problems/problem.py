@@ -12,12 +12,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field
-from functools import cached_property
 
 import casadi as ca
 import numpy as np
 
 from problems.derivatives import HessianParts
+from trajopt.codegen import CASADI_LOCK
 
 
 @dataclass(frozen=True)
@@ -49,21 +49,25 @@ class NLP:
     """Builds (:attr:`derivatives`, :attr:`hessian_parts`) when first asked for (a third of
     a second for a scenario); None or returning None: CasADi's derivatives."""
 
-    @cached_property
     def _derived(self) -> tuple[dict[str, ca.Function], HessianParts] | None:
-        return None if self.derive is None else self.derive()
+        with CASADI_LOCK:  # CasADi graphs, built under its lock as every other, once
+            if not hasattr(self, "_built"):
+                object.__setattr__(self, "_built", self.derive and self.derive())
+            return self._built
 
     @property
     def derivatives(self) -> dict[str, ca.Function] | None:
         """Exact ``grad_f``, ``jac_g`` and ``hess_lag`` with the signatures of IPOPT's
         nlpsol, cheaper than CasADi's differentiation of f and g (:mod:`problems.derivatives`);
         None: CasADi's."""
-        return None if self._derived is None else self._derived[0]
+        built = self._derived()
+        return None if built is None else built[0]
 
     @property
     def hessian_parts(self) -> HessianParts | None:
         """The pieces of ``derivatives["hess_lag"]``, for compiling them side by side."""
-        return None if self._derived is None else self._derived[1]
+        built = self._derived()
+        return None if built is None else built[1]
 
     def to_z(self, x: np.ndarray, tf: float | None) -> np.ndarray:
         """NLP variables for a problem point x executed in tf seconds."""

@@ -15,7 +15,6 @@ import json
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import casadi as ca
@@ -101,18 +100,21 @@ class SharedSolvers:
         self._solvers: OrderedDict[tuple, ca.Function] = OrderedDict()
         self._lock = threading.Lock()
 
-    def get(self, key: tuple, build: Callable[[], ca.Function]) -> ca.Function:
-        """The solver of ``key``, from ``build()`` the first time. Nothing is held while it
-        builds (a sweep prepares under :data:`CASADI_LOCK`, which building takes): two threads
-        that ask for a new key at once both build it (the disk cache compiles it once), and
-        the first to finish is kept."""
+    def find(self, key: tuple) -> ca.Function | None:
+        """The solver kept for ``key``, or None."""
         with self._lock:
             if key in self._solvers:
                 self._solvers.move_to_end(key)
-                return self._solvers[key]
-        solver = build()
+            return self._solvers.get(key)
+
+    def keep(self, key: tuple, solver: ca.Function) -> ca.Function:
+        """Keep ``solver`` for ``key`` unless one is kept already, and return the kept one.
+        Nothing is held while a solver builds (a sweep prepares under :data:`CASADI_LOCK`,
+        which building takes): two threads that need a new key at once both build it (the disk
+        cache compiles it once), and the first to keep it gives every caller its solver."""
         with self._lock:
             solver = self._solvers.setdefault(key, solver)
+            self._solvers.move_to_end(key)
             while len(self._solvers) > self.size:
                 self._solvers.popitem(last=False)
         return solver
@@ -211,15 +213,19 @@ class Ipopt:
             symmetric.prepare()  # its gcc run now, not inside the first solve (under the lock)
         with CASADI_LOCK:
             nlp = problem.nlp()
-        if not nlp.structure:
-            return problem, nlp, self._nlpsol(nlp, settings, key)
         shared = (nlp.structure, o.hessian, o.compiled,
                   json.dumps(settings, sort_keys=True, default=repr))
-        return problem, nlp, SHARED.get(shared, lambda: self._nlpsol(nlp, settings, key))
+        solver = SHARED.find(shared) if nlp.structure else None
+        if solver is None:
+            solver, complete = self._nlpsol(nlp, settings, key)
+            if nlp.structure and complete:  # one left on the VM by a failed build is not
+                solver = SHARED.keep(shared, solver)  # kept: the next task tries again
+        return problem, nlp, solver
 
-    def _nlpsol(self, nlp: NLP, settings: dict, key: int) -> ca.Function:
+    def _nlpsol(self, nlp: NLP, settings: dict, key: int) -> tuple[ca.Function, bool]:
         """IPOPT's nlpsol of ``nlp`` with ``settings``, its derivatives compiled (or loaded
-        from the disk cache) as the options say."""
+        from the disk cache) as the options say; and whether they are (False when a build fell
+        back to CasADi's virtual machine)."""
         o = self.options
         needed = [(option, name) for option, name in DERIVATIVES
                   if option != "hess_lag" or o.hessian != "limited-memory"]
@@ -235,9 +241,9 @@ class Ipopt:
                            for option, name in needed]
         names = [option for option, _ in needed]
         parts = nlp.hessian_parts if "hess_lag" in names and "hess_lag" in own else None
-        functions = [oracle, *derivatives]
+        functions, complete = [oracle, *derivatives], True
         if o.compiled:
-            functions = _compiled(functions, "hess_lag" in names, parts)
+            functions, complete = _compiled(functions, "hess_lag" in names, parts)
         if o.hessian == "modified":
             with CASADI_LOCK:
                 functions[-1] = ModifiedHessian(f"nlp_hess_modified_{key}", functions[-1])
@@ -248,7 +254,7 @@ class Ipopt:
         with CASADI_LOCK:
             return ca.nlpsol(f"ipopt_{key}", "ipopt", functions[0],
                              {**settings, **compiled, "no_nlp_grad": True,
-                              "calc_lam_p": False})
+                              "calc_lam_p": False}), complete
 
     def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:
@@ -313,19 +319,24 @@ class Ipopt:
 
 
 def _compiled(functions: list[ca.Function], hessian: bool,
-              parts: HessianParts | None = None) -> list[ca.Function]:
+              parts: HessianParts | None = None) -> tuple[list[ca.Function], bool]:
     """The NLP's Functions (f and g, the gradient, the Jacobian, ...) compiled at
     :data:`DERIVATIVE_FLAGS`; with ``hessian`` the last is the Hessian, the larger part of the
     code, which builds at :data:`HESSIAN_FLAGS` beside the others' library (the kernels they
     share are compiled twice, for a shorter wait on a new robot): in a library per term when
     its ``parts`` are known (its lifted values then build with the Jacobian, whose code they
-    share, and Tᵀ∇²L̃T at :data:`DERIVATIVE_FLAGS`)."""
+    share, and Tᵀ∇²L̃T at :data:`DERIVATIVE_FLAGS`). Also whether every library built and
+    loaded (a failed one leaves its Functions on the VM, with a warning)."""
+    def complete(groups: list[list[ca.Function]]) -> bool:
+        return all(fn.is_a("External") for group in groups for fn in group)
+
     if not hessian:
-        return compile_functions(functions, DERIVATIVE_FLAGS)
+        built = compile_functions(functions, DERIVATIVE_FLAGS)
+        return built, complete([built])
     if parts is None:
         last, first = compile_side_by_side([(functions[-1:], HESSIAN_FLAGS),
                                             (functions[:-1], DERIVATIVE_FLAGS)])
-        return first + last
+        return first + last, complete([first, last])
     # the longest builds first: ω_b's curvature, then the rest; Tᵀ∇²L̃T at the Jacobian's
     # flags, at which it runs a twelfth faster (the kernels' curvature gains nothing)
     k = len(parts.curvatures)
@@ -335,7 +346,7 @@ def _compiled(functions: list[ca.Function], hessian: bool,
     first, (along,) = built[k], built[k + 1]
     with CASADI_LOCK:
         hess = parts.assembled(first[-1], along, [c for (c,) in built[:k]])
-    return [*first[:-1], hess]
+    return [*first[:-1], hess], complete(built)
 
 
 def check_ipopt_options(options: dict) -> None:

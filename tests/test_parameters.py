@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import warnings
 
+import casadi as ca
 import numpy as np
 import pytest
 from test_define import READY, STAR, pair, poses
@@ -13,7 +14,7 @@ import problems
 from problems.catalog import SCENARIOS
 from problems.robots import SPACECRAFT_HALF, load
 from problems.statement import BASE_HALF
-from solvers import Ipopt
+from solvers import Ipopt, ipopt
 from trajopt import codegen
 
 
@@ -32,6 +33,8 @@ def assert_same_code_new_numbers(first: problems.ScenarioProblem,
     first.evaluate(first.default_guess())
     first.jacobian(first.default_guess()[None])
     Ipopt().prepare(first)
+    # as a new process would: from the disk cache, not first's nlpsol
+    monkeypatch.setattr(ipopt, "SHARED", ipopt.SharedSolvers())
     built = no_builds(monkeypatch)
     x = np.clip(second.default_guess() + 0.02, second.lower, second.upper)
     with warnings.catch_warnings():
@@ -97,15 +100,35 @@ def test_the_nlp_structure_names_the_graph_not_the_numbers():
     for changed in ({"steps": 19}, {"check_times": 20}):  # the graph's size
         assert problems.ScenarioProblem(sc, compiled=False, **changed).nlp().structure \
             != structure
-    import dataclasses  # a constant of a kernel: the capsules' radius
+    import dataclasses  # a constant of the kernels (and so of f and g): the capsules' radius
 
     thicker = dataclasses.replace(sc, capsule_radius=sc.capsule_radius + 0.01)
     assert problems.ScenarioProblem(thicker, compiled=False).nlp().structure != structure
 
 
+def test_the_nlp_structure_names_the_derivatives_it_is_built_from(monkeypatch):
+    """Other derivatives of the clearance kernel (which f and g do not contain) are another
+    structure: the digest covers what the derivatives are built from."""
+    from problems.transcription import CapsuleClearances
+
+    p = problems.get("dual_arm_reach", compiled=False)
+    nlp = p.nlp()
+    own = CapsuleClearances.derivatives
+
+    def scaled(self: CapsuleClearances) -> tuple:
+        jac, hess, n = own(self)
+        t, a = (ca.MX.sym(hess.name_in(i), hess.sparsity_in(i)) for i in range(2))
+        return jac, ca.Function(hess.name(), [t, a], [2 * hess(t, a)]), n
+
+    monkeypatch.setattr(CapsuleClearances, "derivatives", scaled)
+    other = problems.ScenarioProblem(p.scenario, compiled=False).nlp()
+    f = ca.Function("f", [other.z, other.p], [other.f, other.g]).serialize()
+    assert f == ca.Function("f", [nlp.z, nlp.p], [nlp.f, nlp.g]).serialize()
+    assert other.structure != nlp.structure
+
+
 def test_a_new_task_solves_on_the_shared_nlp_solver_as_on_its_own(monkeypatch):
     from experiments.bench_planning import new_task
-    from solvers import ipopt
 
     p = problems.get("single_arm_reach")
     q = problems.ScenarioProblem(new_task(p))
@@ -120,3 +143,15 @@ def test_a_new_task_solves_on_the_shared_nlp_solver_as_on_its_own(monkeypatch):
     assert Ipopt().nlpsol(q)[1] is not solver
     assert alone.x.tobytes() == shared.x.tobytes() and alone.nit == shared.nit
     assert shared.success and np.abs(shared.x - first.x).max() > 1e-3
+
+
+def test_a_solver_whose_build_fell_back_to_the_vm_is_not_shared(monkeypatch):
+    p = problems.get("single_arm_reach")
+    monkeypatch.setattr(ipopt, "SHARED", ipopt.SharedSolvers())
+    compiled = ipopt._compiled
+    monkeypatch.setattr(ipopt, "_compiled", lambda *a: (compiled(*a)[0], False))
+    failed = Ipopt().nlpsol(p)[1]
+    assert Ipopt().nlpsol(p)[1] is not failed  # tried again
+    monkeypatch.setattr(ipopt, "_compiled", compiled)
+    built = Ipopt().nlpsol(p)[1]
+    assert Ipopt().nlpsol(p)[1] is built

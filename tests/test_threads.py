@@ -98,10 +98,12 @@ def test_one_ipopt_object_on_four_threads_gives_the_serial_results():
         assert (r.status, r.nit, r.nfev) == (alone[k].status, alone[k].nit, alone[k].nfev)
 
 
-def test_ipopt_prepares_its_libraries_side_by_side_under_casadis_lock():
+def test_ipopt_prepares_its_libraries_side_by_side_under_casadis_lock(monkeypatch):
     """A sweep prepares IPOPT while it holds CasADi's lock (experiments.runs.prepare): the
     derivative libraries that build side by side must not wait for it in another thread."""
+    from solvers import ipopt
     from trajopt.codegen import CASADI_LOCK
+    monkeypatch.setattr(ipopt, "SHARED", ipopt.SharedSolvers())  # none of earlier tests'
     p = problems.get("single_arm_reach")
     errors: list[BaseException] = []
 
@@ -120,21 +122,27 @@ def test_ipopt_prepares_its_libraries_side_by_side_under_casadis_lock():
     assert Ipopt().solve(p).success
 
 
-def test_shared_solvers_give_every_thread_the_first_solver_kept_and_keep_the_last_used():
+
+def test_threads_that_build_one_solver_at_once_all_get_the_first_kept_and_the_last_used_stay():
     from solvers.ipopt import SharedSolvers
 
     shared, built = SharedSolvers(size=2), []
+    meet = threading.Barrier(THREADS)
 
-    def build(key: str) -> object:
-        built.append(key)
-        return object()
+    def need(_: int) -> object:
+        solver = shared.find(("a",))
+        if solver is None:
+            mine = object()
+            built.append(mine)
+            meet.wait()  # every thread has missed it and built one
+            solver = shared.keep(("a",), mine)
+        return solver
 
-    got = hammer(lambda k: shared.get(("a",), lambda: build("a")))
-    assert all(r[0] is got[0][0] for r in got)  # one solver, however many were built
-    assert shared.get(("a",), lambda: build("again")) is got[0][0] and "again" not in built
-    shared.get(("b",), lambda: build("b"))
-    shared.get(("a",), lambda: build("a2"))  # a is now the last used
-    shared.get(("c",), lambda: build("c"))  # so b goes
-    assert shared.get(("a",), lambda: build("a3")) is got[0][0]
-    shared.get(("b",), lambda: build("b2"))
-    assert built[-1] == "b2" and "a2" not in built and "a3" not in built
+    got = [r[0] for r in hammer(need)]
+    assert len(built) == THREADS and got[0] in built and all(r is got[0] for r in got)
+    b, c = object(), object()
+    shared.keep(("b",), b)
+    assert shared.find(("a",)) is got[0]  # a is now the last used
+    shared.keep(("c",), c)  # so b goes
+    assert shared.find(("b",)) is None
+    assert shared.find(("a",)) is got[0] and shared.find(("c",)) is c

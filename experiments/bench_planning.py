@@ -24,7 +24,9 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
     python -m experiments.bench_planning [--repeats 3] [--task NAME ...] [--cold NAME ...]
                                          [--hessian exact|modified] [--out DIR]
 
-Prints a Markdown table; with ``--out`` writes it and ``planning.csv`` there.
+Prints a Markdown table, and the machine's speed before and after (``bench_problems``' first row:
+the same code runs up to a third slower on some days, which this tells apart from a change);
+with ``--out`` writes them and ``planning.csv`` there.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 import problems
+from experiments.bench_problems import evaluate_rate
 from experiments.bench_rollout import cpu_name
 from experiments.scenario_tables import from_table
 from problems.scenario import ScenarioProblem
@@ -197,6 +200,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
     print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, load average "
           f"{os.getloadavg()[0]:.2f}; IPOPT's Hessian: {args.hessian}", flush=True)
+    before = evaluate_rate(1.0)
     rows = []
     for task in args.task or TASKS:
         row = measure(task, args.repeats, args.hessian)
@@ -205,7 +209,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows.append(row)
         print(f"{task}: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
                                       for k, v in row.items() if k != "task"), flush=True)
-    text = table(rows)
+    text = table(rows) + (
+        f"\n\nThe machine's speed: `dual_arm_reach.evaluate` (bench_problems' batch of 40) "
+        f"{before:,.0f}/s before the measurements, {evaluate_rate(1.0):,.0f}/s after.")
     print(text)
     if args.out:
         import pandas as pd

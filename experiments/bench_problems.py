@@ -51,6 +51,22 @@ def pinocchio_evaluation(p: problems.ScenarioProblem, geom, x: np.ndarray) -> di
             "d_min": d_min}
 
 
+def batch_points(p: problems.ScenarioProblem, batch: int, seed: int) -> np.ndarray:
+    """The benchmark's batch: the default guess moved by normal steps of a tenth of the box's
+    width, clipped to the box."""
+    rng = np.random.default_rng(seed)
+    return np.clip(p.default_guess() + rng.normal(size=(batch, p.n_var)) * 0.1
+                   * (p.upper - p.lower), p.lower, p.upper)
+
+
+def evaluate_rate(seconds: float = 2.0, batch: int = 40, seed: int = 0) -> float:
+    """Evaluations/s of ``dual_arm_reach.evaluate`` on the benchmark's batch (its first row):
+    the speed of this machine now, for comparing benchmarks run at other times."""
+    p = problems.get("dual_arm_reach")
+    X = batch_points(p, batch, seed)
+    return rates({"evaluate": (lambda: p.evaluate(X), batch)}, seconds)["evaluate"]
+
+
 def rotation_angle(q1: np.ndarray, q2: np.ndarray) -> float:
     """Angle (rad) of the rotation between two unit quaternions."""
     rel = ref.quat_multiply(q1 * [1, -1, -1, -1], q2)
@@ -115,11 +131,7 @@ def main(argv: list[str] | None = None) -> float:
 
     fast = problems.get("dual_arm_reach")
     vm = problems.get("dual_arm_reach", compiled=False)
-    rng = np.random.default_rng(args.seed)
-    guess = fast.default_guess()
-    X = np.clip(guess + rng.normal(size=(args.batch, fast.n_var)) * 0.1 * (fast.upper
-                                                                         - fast.lower),
-                fast.lower, fast.upper)
+    X = batch_points(fast, args.batch, args.seed)
     geom = ref.capsule_geometry(fast.robot, fast.scenario.capsule_links,
                                 fast.scenario.capsule_radius, fast.scenario.base_box)
     print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, load average "

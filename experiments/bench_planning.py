@@ -8,8 +8,10 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
   ``evaluate`` (of the box's centre; a solve's default guess, a fixed-base IK, comes on top), in
   a process where the task's robot is built; then to its plan by a new :class:`Ipopt` object
   from the default guess (the NLP solver of the built task's structure is shared, so nothing is
-  generated: the turn of a user's loop of moving a goal and planning again); and how many
-  libraries that built (the task's numbers are inputs of the compiled code, so none);
+  generated: the turn of a user's loop of moving a goal and planning again); medians over
+  :data:`NEW_TASKS` new tasks (IPOPT's iterations vary with the goal more than its time per
+  iteration); and how many libraries they built (the task's numbers are inputs of the
+  compiled code, so none);
 * **IPOPT** from the default guess and the default **Hybrid** (seeds 0, 1, ...): model §4
   successes and the median wall time of ``repeats`` solves, each solver's NLP built before the
   timed solves (the one-off cost of the first solve of a structure, which the cold first plan
@@ -60,6 +62,7 @@ TASKS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_
          "panda_pair")
 PANDA_CONFIG = Path(__file__).parent / "configs" / "panda-pair.toml"
 MOVE = np.radians([3.0, -2.0, 4.0, -3.0, 2.0, -4.0, 3.0])  # rad, per arm: a new goal
+NEW_TASKS = 3  # new tasks per task (new_task's variants), their median timed
 
 
 def problem(task: str) -> ScenarioProblem:
@@ -70,18 +73,20 @@ def problem(task: str) -> ScenarioProblem:
     return problems.get(task)
 
 
-def new_task(p: ScenarioProblem) -> Scenario:
+def new_task(p: ScenarioProblem, variant: int = 0) -> Scenario:
     """``p``'s statement with goals never used before: θ* moved by a few degrees per joint, or
-    a target spinning a quarter faster; θ₀ moved too (within the limits)."""
+    a target spinning faster; θ₀ moved too (within the limits). ``variant`` k moves them
+    otherwise (the moves shifted by k joints, their sign flipped with k odd; the spin
+    1.25 + 0.1 k times as fast)."""
     sc, robot = p.scenario, p.robot
-    move = np.resize(MOVE, robot.n_joints)
+    move = np.roll(np.resize(MOVE, robot.n_joints), variant) * (-1) ** variant
     task = sc.task
     if isinstance(task, StaticTargets):
         task = StaticTargets(np.clip(task.theta_star + move, robot.lower, robot.upper))
     elif isinstance(task, Target):
-        task = dataclasses.replace(task, rate=tuple(1.25 * np.array(task.rate)))
+        task = dataclasses.replace(task, rate=tuple((1.25 + 0.1 * variant) * np.array(task.rate)))
     theta0 = np.clip(sc.theta0 - move / 2, robot.lower, robot.upper)
-    return dataclasses.replace(sc, name=f"{sc.name}_new", theta0=theta0, task=task)
+    return dataclasses.replace(sc, name=f"{sc.name}_new{variant}", theta0=theta0, task=task)
 
 
 def libraries() -> set[str]:
@@ -98,14 +103,17 @@ def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict
     ipopt = Ipopt(hessian=hessian)
     ipopt.prepare(p)  # built, or loaded from the cache: the robot is built from here on
     before = libraries()
-    start = time.perf_counter()
-    q = ScenarioProblem(new_task(p))  # the scenario's option defaults, as p's
-    q.evaluate((q.lower + q.upper) / 2)
-    evaluated = time.perf_counter()
-    plan = Ipopt(hessian=hessian).solve(q)  # a new object: the NLP solver is p's (shared)
-    row = {"task": task, "hessian": hessian, "new_task_s": evaluated - start,
-           "new_task_plan_s": time.perf_counter() - start,
-           "new_task_plan_success": bool(plan.success),
+    evaluated, planned, succeeded = [], [], 0
+    for variant in range(NEW_TASKS):
+        start = time.perf_counter()
+        q = ScenarioProblem(new_task(p, variant))  # the scenario's option defaults, as p's
+        q.evaluate((q.lower + q.upper) / 2)
+        evaluated.append(time.perf_counter() - start)
+        plan = Ipopt(hessian=hessian).solve(q)  # a new object: the NLP solver is p's (shared)
+        planned.append(time.perf_counter() - start)
+        succeeded += bool(plan.success)
+    row = {"task": task, "hessian": hessian, "new_task_s": float(np.median(evaluated)),
+           "new_task_plan_s": float(np.median(planned)), "new_task_plan_success": succeeded,
            "new_task_builds": len(libraries() - before)}
     runs = [ipopt.solve(p) for _ in range(repeats)]
     best = [r.info["starts"][r.info["best_start"]] for r in runs]
@@ -170,8 +178,8 @@ def table(rows: list[dict]) -> str:
             return f"{value}/{row['runs']}"
         if key == "ipopt_derivative_share":
             return f"{100 * value:.0f} %"
-        if key == "new_task_plan_s" and not row["new_task_plan_success"]:
-            return f"{value:.2f} (failed)"
+        if key == "new_task_plan_s" and row["new_task_plan_success"] < NEW_TASKS:
+            return f"{value:.2f} ({row['new_task_plan_success']}/{NEW_TASKS} planned)"
         if isinstance(value, float):
             return f"{value:.2f}" if value < 10 else f"{value:.1f}"
         return str(value)

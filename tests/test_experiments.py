@@ -484,7 +484,8 @@ def test_the_planning_benchmark_measures_the_hessian_it_is_given(tmp_path):
         assert row["ipopt_success"] == row["hybrid_success"] == 1
         assert row["ipopt_iterations"] == Ipopt(hessian=hessian).solve(p).nit
         assert "cold_plan_s" not in row and row["hessian"] == hessian
-        assert row["new_task_plan_success"] and row["new_task_plan_s"] > row["new_task_s"]
+        assert row["new_task_plan_success"] == bench_planning.NEW_TASKS
+        assert row["new_task_plan_s"] > row["new_task_s"]
         text = (out / "planning.md").read_text()
         assert text.splitlines()[2].startswith(f"| single_arm_reach | {hessian} |")
         assert "`dual_arm_reach.evaluate` (bench_problems' batch of 40)" in text

@@ -46,8 +46,9 @@ class NLP:
     without generating their code; "" for an NLP that does not say."""
     derive: Callable[[], tuple[dict[str, ca.Function], HessianParts] | None] | None = \
         dataclass_field(default=None, repr=False, compare=False)
-    """Builds (:attr:`derivatives`, :attr:`hessian_parts`) when first asked for (a third of
-    a second for a scenario); None or returning None: CasADi's derivatives."""
+    """Builds (:attr:`derivatives`, :attr:`hessian_parts`) when first asked for (the costly
+    part of a scenario's NLP, which a solver shared by its :attr:`structure` never needs);
+    None or returning None: CasADi's derivatives."""
 
     def _derived(self) -> tuple[dict[str, ca.Function], HessianParts] | None:
         with CASADI_LOCK:  # CasADi graphs, built under its lock as every other, once

@@ -32,7 +32,7 @@ from trajopt.batch import BatchedFunction
 from trajopt.codegen import PORTABLE_FLAGS, compile_function
 from trajopt.rollout import Rollout
 
-REFERENCE_STEPS = 400  # converged: the Magnus error falls as N⁻⁶ (below 1e-14 rad here)
+REFERENCE_STEPS = 60  # converged: the error falls as N⁻⁶ or faster (below 1e-13 rad here)
 
 
 def pinocchio_evaluation(p: problems.ScenarioProblem, geom, x: np.ndarray) -> dict:

@@ -16,9 +16,14 @@ U = ∂u/∂z:
   the ℓ that L̃ is linear in, the clearances: they have no part in ∇²L̃).
 
 Each kernel's Jacobian and weighted Hessian are SX expressions of its few inputs (28 for ω_b,
-n for the clearances), and the rest of the graph (the Magnus steps, the end poses, the hull
+n for the clearances), and the rest of the graph (the attitude steps, the end poses, the hull
 rows) is what CasADi still differentiates along the z directions. The result is the same
 derivative, summed in another order: equal to rounding (tests compare both).
+
+The Hessian may be taken of other terms than f and g, with the same rows: a scenario's is that
+of its cheaper attitude rollout (:meth:`~trajopt.rollout.Rollout.approximate_attitude`). IPOPT's
+steps then follow a Hessian that differs slightly from that of f and g, while its stopping test
+(∇f, ∂g, g) is exact, so it stops where it would with the exact Hessian, to its tolerance.
 """
 
 from __future__ import annotations
@@ -95,8 +100,9 @@ def blocks(mapped: ca.MX, n: int) -> ca.MX:
 
 
 def _by_column(jac: ca.Function, hess: ca.Function, n_u: int, big_u: ca.MX, n: int, u: ca.MX,
-               adjoint: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
-    """κ (m × n), D = ∂vec(ℓ)/∂z and Σ_c U_cᵀ ∇²_u(a_cᵀκ(u_c)) U_c, column by column: U_c
+               adjoint: ca.MX | None) -> tuple[ca.MX, ca.MX, ca.MX | None]:
+    """κ (m × n), D = ∂vec(ℓ)/∂z and Σ_c U_cᵀ ∇²_u(a_cᵀκ(u_c)) U_c (None without an
+    ``adjoint``), column by column: U_c
     (the rows of U of column c) has a few entries per row, so each product is small (the
     block-diagonal products over all columns at once were as fast, in a fifth more code)."""
     rows = [big_u[c * n_u:(c + 1) * n_u, :] for c in range(n)]
@@ -111,28 +117,37 @@ def _by_column(jac: ca.Function, hess: ca.Function, n_u: int, big_u: ca.MX, n: i
                               [ca.mtimes([block.T, hess(u_c, a_c), block])])
     stacked = ca.horzcat(*[ca.project(r, pattern) for r in rows])
     value, d = column_jac.map(n)(u, stacked)
-    curvature = column_hess.map("column_hess_sum", "serial", n, [], [0])(u, adjoint, stacked)
+    curvature = None if adjoint is None else column_hess.map(
+        "column_hess_sum", "serial", n, [], [0])(u, adjoint, stacked)
     return value, ca.vertcat(*ca.horzsplit(d, d.shape[1] // n)), curvature
 
 
-def derivatives(z: ca.MX, p: ca.MX, f_lifted: ca.MX, g_lifted: ca.MX, lifted: list[Lifted]
-                ) -> tuple[dict[str, ca.Function], HessianParts] | None:
-    """``grad_f``, ``jac_g`` and ``hess_lag`` Functions with the signatures of IPOPT's nlpsol
-    (``(x, p) → (f, ∇f)``, ``(x, p) → (g, ∂g/∂x)``, ``(x, p, lam_f, lam_g) → triu ∇²L``) for
-    the NLP f(z) = f̃(z, κ(u(z))), g likewise, and the Hessian's :class:`HessianParts`;
-    None when nothing is lifted or a kernel's inputs are not linear in z (then CasADi's own
-    derivatives apply)."""
-    if not lifted or any(a.shape[1] != item.n for item in lifted for a in item.args):
+@dataclass
+class LiftedTerms:
+    """An NLP's lifted cost f̃(z, ℓ) and rows g̃(z, ℓ), and its :class:`Lifted` maps."""
+
+    cost: ca.MX
+    rows: ca.MX
+    lifted: list[Lifted]
+
+
+def _jacobians(z: ca.MX, terms: LiftedTerms, lam_f: ca.MX | None = None,
+               lam_g: ca.MX | None = None) -> tuple[list, list, list, list[bool]] | None:
+    """Per lifted map: κ's values, D and (with multipliers) its curvature term; and whether
+    L̃ is curved in its ℓ. None when a kernel's inputs are not linear in z."""
+    if not terms.lifted or any(a.shape[1] != item.n for item in terms.lifted
+                               for a in item.args):
         return None
-    n_z, n_g = z.numel(), g_lifted.numel()
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
-    lagrangian = lam_f * f_lifted + ca.dot(lam_g, g_lifted)
-    symbols = [item.out for item in lifted]
-    adjoints = [ca.gradient(lagrangian, s, ONE) for s in symbols]  # ∂L̃/∂ℓ
-    # an ℓ that L̃ is linear in (the clearance rows) has no part in ∇²L̃: left out of T
-    curved = [ca.depends_on(a, ca.vertcat(z, *map(ca.vec, symbols))) for a in adjoints]
+    symbols = [item.out for item in terms.lifted]
+    adjoints: list[ca.MX | None] = [None] * len(symbols)
+    curved = [True] * len(symbols)
+    if lam_f is not None:
+        lagrangian = lam_f * terms.cost + ca.dot(lam_g, terms.rows)
+        adjoints = [ca.gradient(lagrangian, s, ONE) for s in symbols]  # ∂L̃/∂ℓ
+        # an ℓ that L̃ is linear in (the clearance rows) has no part in ∇²L̃: left out of T
+        curved = [ca.depends_on(a, ca.vertcat(z, *map(ca.vec, symbols))) for a in adjoints]
     values, jacobians, curvatures = [], [], []
-    for item, adjoint in zip(lifted, adjoints, strict=True):
+    for item, adjoint in zip(terms.lifted, adjoints, strict=True):
         jac, hess, n_u = item.derivatives or kernel_derivatives(item.kernel)
         u = ca.vertcat(*item.args)  # column c: the kernel's inputs at sample c
         big_u = ca.jacobian(ca.vec(u), z)  # U, constant for inputs linear in z
@@ -141,36 +156,66 @@ def derivatives(z: ca.MX, p: ca.MX, f_lifted: ca.MX, g_lifted: ca.MX, lifted: li
         value, d, h = _by_column(jac, hess, n_u, big_u, item.n, u, adjoint)
         values.append(value)
         jacobians.append(d)
-        curvatures.append(ca.Function(f"nlp_hess_curvature_{item.kernel.name()}",
-                                      [z, p, *symbols, lam_f, lam_g], [h]))
-    ds = [ca.MX.sym(f"D{i}", d.sparsity()) for i, d in enumerate(jacobians)]
-    # Tᵀ ∇²L̃ T: the Hessian in δ of L̃(z + δ, ℓ + D δ) at δ = 0
+        curvatures.append(h)
+    return values, jacobians, curvatures, curved
+
+
+def derivatives(z: ca.MX, p: ca.MX, first: LiftedTerms, curvature: LiftedTerms | None = None
+                ) -> tuple[dict[str, ca.Function], HessianParts] | None:
+    """``grad_f``, ``jac_g`` and ``hess_lag`` Functions with the signatures of IPOPT's nlpsol
+    (``(x, p) → (f, ∇f)``, ``(x, p) → (g, ∂g/∂x)``, ``(x, p, lam_f, lam_g) → triu ∇²L``) for
+    the NLP f(z) = f̃(z, κ(u(z))), g likewise, of the ``first`` terms, the Hessian that of the
+    ``curvature`` terms (default: the same; rows in the same order), and its
+    :class:`HessianParts`; None when nothing is lifted or a kernel's inputs are not linear in
+    z (then CasADi's own derivatives apply)."""
+    curvature = curvature or first
+    n_z, n_g = z.numel(), first.rows.numel()
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+    gradient = _jacobians(z, first)
+    second = _jacobians(z, curvature, lam_f, lam_g)
+    if gradient is None or second is None or curvature.rows.numel() != n_g:
+        return None
     delta = ca.MX.sym("delta", n_z)
-    moved = [s + ca.reshape(ca.mtimes(d, delta), s.shape) if bent else s
-             for s, d, bent in zip(symbols, ds, curved, strict=True)]
-    shifted = ca.Function("lagrangian", [z, p, lam_f, lam_g, *symbols], [lagrangian],
-                          {"max_num_dir": 1})(z + delta, p, lam_f, lam_g, *moved)
-    along = ca.jacobian(ca.gradient(shifted, delta, ONE), delta, ONE)
-    along = ca.substitute(along, delta, ca.DM.zeros(n_z))
-    grad = ca.gradient(f_lifted, z, ONE)
-    for s, d in zip(symbols, ds, strict=True):
-        grad += ca.mtimes(d.T, ca.vec(ca.gradient(f_lifted, s, ONE)))
+
+    def shifted(terms: LiftedTerms, ds: list[ca.MX], curved: list[bool]) -> list[ca.MX]:
+        """ℓ + D δ for the ℓ in ``curved``, ℓ for the others."""
+        return [item.out + ca.reshape(ca.mtimes(d, delta), item.out.shape) if bent else item.out
+                for item, d, bent in zip(terms.lifted, ds, curved, strict=True)]
+
     # ∂g/∂z as the Jacobian in δ of g̃(z + δ, ℓ + D δ): n_z forward sweeps, where ∂g̃/∂ℓ
     # would take one per entry of ℓ (or per row)
-    rows = ca.Function("rows", [z, p, *symbols], [g_lifted], {"max_num_dir": 1})
-    jac_g = ca.jacobian(rows(z + delta, p, *[s + ca.reshape(ca.mtimes(d, delta), s.shape)
-                                              for s, d in zip(symbols, ds, strict=True)]),
-                        delta, ONE)
+    values, jacobians, _, _ = gradient
+    symbols = [item.out for item in first.lifted]
+    ds = [ca.MX.sym(f"D{i}", d.sparsity()) for i, d in enumerate(jacobians)]
+    grad = ca.gradient(first.cost, z, ONE)
+    for s, d in zip(symbols, ds, strict=True):
+        grad += ca.mtimes(d.T, ca.vec(ca.gradient(first.cost, s, ONE)))
+    rows = ca.Function("rows", [z, p, *symbols], [first.rows], {"max_num_dir": 1})
+    jac_g = ca.jacobian(rows(z + delta, p, *shifted(first, ds, [True] * len(ds))), delta, ONE)
     jac_g = ca.substitute(jac_g, delta, ca.DM.zeros(n_z))
     # the lifted symbols and D replaced by their values
     outer, inner = [z, p, *symbols, *ds], [z, p, *values, *jacobians]
-    f_grad = ca.Function("lifted_grad", outer, [f_lifted, grad])(*inner)
-    g_jac = ca.Function("lifted_jac", outer, [g_lifted, jac_g])(*inner)
+    f_grad = ca.Function("lifted_grad", outer, [first.cost, grad])(*inner)
+    g_jac = ca.Function("lifted_jac", outer, [first.rows, jac_g])(*inner)
+    # Tᵀ ∇²L̃ T: the Hessian in δ of L̃(z + δ, ℓ + D δ) at δ = 0
+    values, jacobians, curvatures, curved = second
+    symbols = [item.out for item in curvature.lifted]
+    ds = [ca.MX.sym(f"D{i}", d.sparsity()) for i, d in enumerate(jacobians)]
+    lagrangian = lam_f * curvature.cost + ca.dot(lam_g, curvature.rows)
+    moved = ca.Function("lagrangian", [z, p, lam_f, lam_g, *symbols], [lagrangian],
+                        {"max_num_dir": 1})(z + delta, p, lam_f, lam_g,
+                                            *shifted(curvature, ds, curved))
+    along = ca.jacobian(ca.gradient(moved, delta, ONE), delta, ONE)
+    along = ca.substitute(along, delta, ca.DM.zeros(n_z))
     # the Hessian in Functions for libraries that gcc builds side by side: the lifted values
-    # and D (the Jacobian's code), Tᵀ ∇²L̃ T, and each kernel's curvature
+    # and D (with the Jacobian's code), Tᵀ ∇²L̃ T, and each kernel's curvature
+    kernels = tuple(ca.Function(f"nlp_hess_curvature_{item.kernel.name()}",
+                                [z, p, *symbols, lam_f, lam_g], [h])
+                    for item, h in zip(curvature.lifted, curvatures, strict=True))
     parts = HessianParts(ca.Function("nlp_hess_lifted", [z, p], [*values, *jacobians]),
-                         ca.Function("nlp_hess_along", [*outer, lam_f, lam_g], [along]),
-                         tuple(curvatures), (z, p, lam_f, lam_g), len(symbols))
+                         ca.Function("nlp_hess_along", [z, p, *symbols, *ds, lam_f, lam_g],
+                                     [along]),
+                         kernels, (z, p, lam_f, lam_g), len(symbols))
     return {
         "grad_f": ca.Function("nlp_grad_f", [z, p], f_grad, ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function("nlp_jac_g", [z, p], g_jac, ["x", "p"], ["g", "jac_g_x"]),
@@ -190,6 +235,8 @@ class HessianParts:
     curvatures: tuple[ca.Function, ...]
     symbols: tuple[ca.MX, ...]
     n_lifted: int
+    model: ca.Function | None = None
+    """(x, p) → (f, g) of the terms whose exact Hessian this is (None: the NLP's own)."""
 
     def assembled(self, lifted: ca.Function | None = None, along: ca.Function | None = None,
                   curvatures: Sequence[ca.Function] | None = None) -> ca.Function:

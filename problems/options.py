@@ -66,12 +66,11 @@ class TranscriptionOptions:
 
     Attributes:
         degree: Bézier degree n ≥ 5.
-        steps: integrator steps N of the attitude rollout (6th-order Magnus, 3 evaluations of
-            ω_b each; the error falls as N⁻⁶). The default 20 keeps the final attitude within
-            1e-8 rad of the exact solution on smooth large DASR-7 motions, not on joint paths
-            that reverse several times: on 1,000 points drawn uniformly from the box its error
-            was 1.7e-8 rad at the median and 2.8e-6 at worst, against 8.6e-9 at worst with 40
-            steps (twice the ω_b work, 1.4× the time per IPOPT iteration).
+        steps: integrator steps N of the attitude rollout (:mod:`trajopt.rollout`: 9
+            evaluations of ω_b each, a 6th-order Magnus step between consecutive ones). The
+            default 8 keeps the final attitude within 1e-8 rad of a converged reference on
+            joint paths drawn uniformly from the box, which reverse several times (at worst
+            5.2e-9 rad on 1,000 such points).
         tf_mode: ``"rule"`` (shortest t_f within the limits), ``"fixed"`` or ``"variable"``.
         tf: execution time of the ``"fixed"`` mode, s.
         t_min: floor of the ``"rule"`` mode, s.
@@ -80,7 +79,7 @@ class TranscriptionOptions:
     """
 
     degree: int = 7
-    steps: int = 20
+    steps: int = 8
     tf_mode: str = "rule"
     tf: float | None = None
     t_min: float = 1.0

@@ -21,13 +21,14 @@ Constraint rows (G ≤ 0, dimensionless), in order:
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 
 import casadi as ca
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from problems.derivatives import HessianParts, Lift, Lifted, blocks, derivatives
+from problems.derivatives import HessianParts, Lift, Lifted, LiftedTerms, blocks, derivatives
 from problems.obstacles import TargetClearances
 from problems.options import Options
 from problems.parameters import Parameters, task_numbers
@@ -303,20 +304,23 @@ class BezierShooting:
                                                  tf * ca.DM(tau).T, ca.repmat(motion, 1, k))
 
     def expressions(self, x: ca.MX, tf: ca.MX, mapped: Mapper = plain_map,
-                    pairwise: bool = False, loops: bool = False
+                    pairwise: bool = False, loops: bool = False, approximate: bool = False
                     ) -> tuple[ca.MX, ca.MX, ca.MX]:
         """F (the formulation's cost), G (task rows, then clearances; no hull rows) and the
         terms (in the order of :attr:`term_names`) of x executed in tf seconds; ``mapped``
         maps the ω_b and clearance kernels (:class:`~trajopt.lanes.Mapper`); ``pairwise``
         takes the clearances pair by pair (:class:`CapsuleClearances`) instead of from
         :attr:`clearance`; ``loops`` takes the curve's samples from C loops, for code that is
-        only compiled (:meth:`~trajopt.bezier.BezierJoints.sample_loops`)."""
+        only compiled (:meth:`~trajopt.bezier.BezierJoints.sample_loops`); ``approximate``
+        takes the attitude from :meth:`~trajopt.rollout.Rollout.approximate_attitude` (what
+        IPOPT's Hessian is of)."""
         opts, sc, bz = self.options, self.scenario, self.bezier
         num = self.parameters.symbols
         p = bz.control_points(x, self.curve)
         kernel = bz.sample_loops if loops else bz.sample_kernel
         samples = kernel(*self.samples)(x, num["sample_offsets"])
-        att = self.rollout_model.attitude(p, nodes=samples[:2], mapped=mapped)
+        att = self.rollout_model.approximate_attitude(p, mapped) if approximate else \
+            self.rollout_model.attitude(p, nodes=samples[:2], mapped=mapped)
         theta_f, quat_f = p[:, -1], att["quat"][:, -1]
         _, ee_pos, ee_rot = self.rollout_model.poses(theta_f, quat_f, att["r_g"])
         terms: dict[str, ca.MX] = {}
@@ -408,13 +412,16 @@ class BezierShooting:
         lifts = [(self.model.base_omega, None)]
         if self.capsules is not None:
             lifts.append((self.clearance, self.capsules.derivatives()))
-        lift = Lift(lifts)
-        lifted_cost, lifted_rows = self._nlp_rows(x, tf, lift, pairwise=False)
-        symbols = [item.out for item in lift.lifted]
-        args = [ca.vertcat(*item.args) for item in lift.lifted]
+        # the rows twice with the kernels lifted: f, g and their Jacobians are the first's,
+        # the Lagrangian Hessian is the second's, of the rollout's cheaper approximation
+        lift, curve = Lift(lifts), Lift(lifts)
+        lifted_terms = [self._nlp_rows(x, tf, lift, pairwise=False),
+                        self._nlp_rows(x, tf, curve, pairwise=False, approximate=True)]
+        symbols = [item.out for item in lift.lifted + curve.lifted]
+        args = [ca.vertcat(*item.args) for item in lift.lifted + curve.lifted]
         # the lifted kernels' inputs must be of x and t_f alone (not of another's output)
-        separable = bool(symbols) and not ca.depends_on(ca.vertcat(*map(ca.vec, args)),
-                                                        ca.vertcat(*map(ca.vec, symbols)))
+        separable = bool(lift.lifted) and bool(curve.lifted) and not ca.depends_on(
+            ca.vertcat(*map(ca.vec, args)), ca.vertcat(*map(ca.vec, symbols)))
         terms = ca.Function("nlp_terms", [x, tf, p], [cost, rows])
         if timed:
             z = ca.MX.sym("z", n_var + 1)
@@ -428,37 +435,57 @@ class BezierShooting:
         graphs = [ca.Function("nlp", [z, p], [f, g])]
         derive = None
         if separable:
-            lifted = ca.Function("nlp_lifted", [x, tf, p, *symbols], [lifted_cost, lifted_rows],
-                                 {"max_num_dir": 1})
-            inputs = ca.Function("nlp_lifted_inputs", [x, tf, p], args).call(list(at))
-            items = [Lifted(item.kernel, item.n, (u,), item.out, item.derivatives)
-                     for item, u in zip(lift.lifted, inputs, strict=True)]
-            lifted_terms = lifted(*at, *symbols)
+            lifted = [LiftedTerms(*self._lifted_at(at, x, tf, p, costs, mapping))
+                      for (costs, mapping) in zip(lifted_terms, (lift, curve), strict=True)]
 
             def derive() -> tuple[dict[str, ca.Function], HessianParts] | None:
-                return derivatives(z, p, *lifted_terms, items)
+                built = derivatives(z, p, *lifted)
+                if built is None:
+                    return None
+                plain = ca.Function("nlp_terms", [x, tf, p], self._nlp_rows(
+                    x, tf, plain_map, pairwise=True, approximate=True))
+                model = ca.Function("nlp_hessian_model", [z, p], plain.call(list(at)),
+                                    ["x", "p"], ["f", "g"])
+                return built[0], dataclasses.replace(built[1], model=model)
 
-            # everything derivatives() is built from: the lifted graph, each kernel and the
+            # everything derivatives() is built from: the lifted graphs, each kernel and the
             # kernel's own derivatives
-            graphs.append(ca.Function("nlp_lifted", [z, p, *symbols],
-                                      [*lifted_terms, *inputs]))
-            for item in items:
-                graphs += [item.kernel, *(item.derivatives or ())[:2]]
+            for terms_of in lifted:
+                graphs.append(ca.Function("nlp_lifted", [z, p, *[i.out for i in terms_of.lifted]],
+                                          [terms_of.cost, terms_of.rows,
+                                           *[a for i in terms_of.lifted for a in i.args]]))
+                for item in terms_of.lifted:
+                    graphs += [item.kernel, *(item.derivatives or ())[:2]]
         digest = hashlib.sha256()
         for graph in graphs:
             digest.update(graph.serialize().encode())
         return NLP(z, f, g, lbz, ubz, n_var, p, self.parameters.values, digest.hexdigest(),
                    derive)
 
-    def _nlp_rows(self, x: ca.MX, tf: ca.MX, mapped: Mapper,
-                  pairwise: bool) -> tuple[ca.MX, ca.MX]:
+    @staticmethod
+    def _lifted_at(at: tuple[ca.MX, ca.MX, ca.MX], x: ca.MX, tf: ca.MX, p: ca.MX,
+                   terms: tuple[ca.MX, ca.MX], lift: Lift
+                   ) -> tuple[ca.MX, ca.MX, list[Lifted]]:
+        """The lifted cost and rows (of x, t_f, p and ℓ) and their :class:`Lifted` maps, at
+        the NLP's ``at`` = (x, t_f, p) of z."""
+        symbols = [item.out for item in lift.lifted]
+        cost, rows = ca.Function("nlp_lifted", [x, tf, p, *symbols], list(terms),
+                                 {"max_num_dir": 1})(*at, *symbols)
+        inputs = ca.Function("nlp_lifted_inputs", [x, tf, p],
+                             [ca.vertcat(*item.args) for item in lift.lifted]).call(list(at))
+        items = [Lifted(item.kernel, item.n, (u,), item.out, item.derivatives)
+                 for item, u in zip(lift.lifted, inputs, strict=True)]
+        return cost, rows, items
+
+    def _nlp_rows(self, x: ca.MX, tf: ca.MX, mapped: Mapper, pairwise: bool,
+                  approximate: bool = False) -> tuple[ca.MX, ca.MX]:
         """The NLP's cost and rows (task, clearance and hull rows) of x and t_f (:meth:`nlp`);
         in the ``"rule"`` time mode without a use of t_f, the hull rows that the rule meets
         are left out."""
         bz, num = self.bezier, self.parameters.symbols
         rule = bz.tf_mode == "rule"
         f, g, _ = self.expressions(x, tf if rule else bz.execution_time(x, self.curve),
-                                   mapped, pairwise=pairwise)
+                                   mapped, pairwise=pairwise, approximate=approximate)
         hull = bz.hull_conditions(x, tf=tf if rule else None, numbers=self.curve)
         if rule and not ca.depends_on(ca.vertcat(f, g), tf):
             hull = hull[[i for i, d in enumerate(ca.which_depends(hull, tf, 1, True)) if not d]]

@@ -41,7 +41,7 @@ def model(name: str, base: str = "floating") -> FreeFloatingModel:
 
 
 @functools.cache
-def rollout(name: str, base: str = "floating", degree: int = 7, steps: int = 20) -> Rollout:
+def rollout(name: str, base: str = "floating", degree: int = 7, steps: int = 8) -> Rollout:
     return Rollout(model(name, base), degree, steps)
 
 

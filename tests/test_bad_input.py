@@ -15,6 +15,7 @@ from problems.catalog import SCENARIOS
 from problems.scenario import ScenarioProblem
 from problems.tasks import StaticTargets
 from trajopt.robot import Robot
+from trajopt.rollout import NODES
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -112,7 +113,7 @@ def test_scenario_options_out_of_range_or_unused_are_rejected(options, field):
 def test_numpy_integers_are_integers():
     problem = problems.get("planar_reach", steps=np.int64(20), check_times=np.int32(5))
     assert problem.options.steps == 20 and type(problem.options.steps) is int
-    assert problem.rollout(problem.default_guess()).t.shape == (4 * 20 + 1,)  # K = 4N + 1
+    assert problem.rollout(problem.default_guess()).t.shape == ((NODES + 1) * 20 + 1,)
 
 
 @pytest.mark.parametrize("seed", ["abc", 1.5, -1, True])

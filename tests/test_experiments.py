@@ -463,8 +463,8 @@ def test_every_run_is_replayed_kinematically_by_pinocchio(tiny_run):
 def test_animation_frames_are_evenly_spaced_in_time():
     from experiments.figures import even_frames
 
-    p = problems.get("planar_reach", compiled=False)
-    t = p.rollout(p.default_guess()).t  # 4N + 1 samples, clustered at the Gauss nodes
+    p = problems.get("planar_reach", steps=20, compiled=False)
+    t = p.rollout(p.default_guess()).t  # (s + 1)N + 1 samples, clustered at the Gauss nodes
     frames = even_frames(t, 41)
     assert len(frames) == 41 and frames[0] == 0 and frames[-1] == len(t) - 1
     gaps = np.diff(t[frames])

@@ -38,6 +38,11 @@ def test_nlp_derivatives_match_finite_differences():
 
 
 
+HESSIAN_APPROXIMATION = 1e-3
+"""Column-wise relative error of the Hessian of the approximate rollout against that of f and g
+(≤ 6e-5 on dual_arm_reach at its guess and optimum)."""
+
+
 def _random_point(nlp, rng: np.random.Generator) -> np.ndarray:
     return nlp.lbz + rng.uniform(0.2, 0.8, size=nlp.lbz.size) * (nlp.ubz - nlp.lbz)
 
@@ -48,47 +53,62 @@ def _random_point(nlp, rng: np.random.Generator) -> np.ndarray:
                                                marks=pytest.mark.slow)])
 def test_chain_rule_derivatives_equal_casadis_own(name):
     """The scenario's derivatives by the chain rule through its kernels (problems.derivatives)
-    against CasADi's differentiation of f and g as one graph, on the VM, at random points and
-    multipliers: the same numbers summed in another order."""
+    against CasADi's differentiation as one graph, on the VM, at random points and
+    multipliers: of f and g for the gradient and Jacobian, of the Hessian's own terms (the
+    approximate rollout's) for the Hessian; the same numbers summed in another order."""
     p = problems.get(name)
     nlp, rng = p.nlp(), np.random.default_rng(11)
     oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"], ["f", "g"])
-    solver = ca.nlpsol("reference", "ipopt", oracle, {"print_time": False,
-                                                      "ipopt": {"print_level": 0, "sb": "yes"}})
+    settings = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+    solver = ca.nlpsol("reference", "ipopt", oracle, settings)
+    curvature = ca.nlpsol("curvature", "ipopt", nlp.hessian_parts.model, settings)
     for _ in range(2):
         z, lam = _random_point(nlp, rng), rng.normal(size=nlp.g.numel())
         for option, reference in (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"),
                                   ("hess_lag", "nlp_hess_l")):
             args = [z, nlp.p_value] + ([0.7, lam] if option == "hess_lag" else [])
             own = nlp.derivatives[option].call(args)
-            ref = solver.get_function(reference).call(args)
+            ref = (curvature if option == "hess_lag" else solver).get_function(
+                reference).call(args)
             for a, b in zip(own, ref, strict=True):
                 a, b = np.array(ca.densify(a)), np.array(ca.densify(b))
                 np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * max(1.0, np.abs(b).max()))
 
 
 def test_chain_rule_hessian_matches_differences_of_the_gradient():
-    """∇²L of the chain rule against central differences of λ_f ∇f + ∂gᵀλ_g from its own
-    gradient and Jacobian (dual_arm_reach: ω_b and the clearances lifted)."""
+    """∇²L of the chain rule against central differences of λ_f ∇f + ∂gᵀλ_g from the
+    gradient and Jacobian of the Hessian's own terms (dual_arm_reach: ω_b and the clearances
+    lifted); and against those of f and g, which it approximates, at the default guess."""
     p = problems.get("dual_arm_reach")
     nlp, rng = p.nlp(), np.random.default_rng(2)
     d = nlp.derivatives
-    z, lam, lam_f = _random_point(nlp, rng), rng.normal(size=nlp.g.numel()), 0.7
+    model = ca.Function("model", [nlp.z, nlp.p], nlp.hessian_parts.model(nlp.z, nlp.p))
+    first = ca.Function("first", [nlp.z, nlp.p], [ca.gradient(model(nlp.z, nlp.p)[0], nlp.z),
+                                                  ca.jacobian(model(nlp.z, nlp.p)[1], nlp.z)])
+    guess = nlp.to_z(p.default_guess(), p.execution_time(p.default_guess()))
+    for z, exact in ((_random_point(nlp, rng), False), (guess, True)):
+        lam, lam_f = rng.normal(size=nlp.g.numel()), 0.7
 
-    def grad_l(at: np.ndarray) -> np.ndarray:
-        g_f = np.array(d["grad_f"](at, nlp.p_value)[1]).ravel()
-        jac = np.array(ca.densify(d["jac_g"](at, nlp.p_value)[1]))
-        return lam_f * g_f + jac.T @ lam
+        def grad_l(at: np.ndarray, exact: bool = exact, lam: np.ndarray = lam,
+                   lam_f: float = lam_f) -> np.ndarray:
+            if exact:  # f and g's own
+                g_f = np.array(d["grad_f"](at, nlp.p_value)[1]).ravel()
+                jac = np.array(ca.densify(d["jac_g"](at, nlp.p_value)[1]))
+            else:
+                g_f, jac = (np.array(ca.densify(a)) for a in first(at, nlp.p_value))
+                g_f = g_f.ravel()
+            return lam_f * g_f + jac.T @ lam
 
-    hess = np.array(ca.densify(d["hess_lag"](z, nlp.p_value, lam_f, lam)))
-    hess = np.triu(hess) + np.triu(hess, 1).T
-    h = 1e-6
-    for i in rng.choice(z.size, size=8, replace=False):
-        step = np.zeros(z.size)
-        step[i] = h
-        column = (grad_l(z + step) - grad_l(z - step)) / (2 * h)
-        np.testing.assert_allclose(hess[:, i], column, rtol=1e-5,
-                                   atol=1e-5 * np.abs(hess[:, i]).max())
+        hess = np.array(ca.densify(d["hess_lag"](z, nlp.p_value, lam_f, lam)))
+        hess = np.triu(hess) + np.triu(hess, 1).T
+        h = 1e-6
+        for i in rng.choice(z.size, size=8, replace=False):
+            step = np.zeros(z.size)
+            step[i] = h
+            column = (grad_l(z + step) - grad_l(z - step)) / (2 * h)
+            tol = HESSIAN_APPROXIMATION if exact else 1e-5
+            np.testing.assert_allclose(hess[:, i], column, rtol=tol,
+                                       atol=tol * np.abs(hess[:, i]).max())
 
 
 def _called(fn: ca.Function) -> list[ca.Function]:

@@ -13,6 +13,7 @@ from hypothesis.extra import numpy as hnp
 
 import problems
 import solvers
+from trajopt.rollout import NODES
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -21,7 +22,7 @@ SPECIAL = (np.nan, np.inf, -np.inf)
 
 @functools.cache
 def planar() -> problems.Problem:
-    return problems.get("planar_reach", steps=20)
+    return problems.get("planar_reach", steps=8)
 
 
 @functools.cache
@@ -92,7 +93,8 @@ def test_rollout_and_metrics_return_finite_values_or_raise_value_error(data):
         traj = None
     if traj is not None:
         k, n = len(traj.t), problem.robot.n_joints
-        assert k == len(problem.transcription.rollout_model.tau) == 4 * problem.options.steps + 1
+        samples = (NODES + 1) * problem.options.steps + 1
+        assert k == len(problem.transcription.rollout_model.tau) == samples
         assert traj.theta.shape == traj.theta_dot.shape == traj.theta_ddot.shape == (k, n)
         assert traj.base_quat.shape == (k, 4) and traj.ee_pos.shape == (k, 1, 3)
         _finite(traj.t, traj.theta, traj.theta_dot, traj.theta_ddot, traj.base_quat,

@@ -10,7 +10,9 @@ from scipy.integrate import solve_ivp
 
 import problems.options
 from trajopt import pinocchio_reference as ref
-from trajopt.rollout import Rollout
+from trajopt.rollout import NODES, Rollout
+
+APPROXIMATION = 2e-4  # rad: the approximate rollout of IPOPT's Hessian on large motions
 
 
 def rotation_angle(q1: np.ndarray, q2: np.ndarray) -> float:
@@ -33,7 +35,7 @@ def test_compiled_equals_vm_and_batched_equals_one_by_one(rng):
 def test_rollout_equals_a_pinocchio_loop(name, rng):
     ro = rollout(name, steps=12)
     p = large_motion(name, rng)
-    ends = slice(0, None, 4)  # the step ends among the samples
+    ends = slice(0, None, NODES + 1)  # the step ends among the samples
     out = {k: v[0, ends] for k, v in ro.evaluate(p[None], compiled=False).items()}
     loop = ref.rollout_loop(robot(name), p, ro.steps)
     np.testing.assert_allclose(out["quat"], loop["quat"], atol=1e-12)
@@ -67,19 +69,21 @@ def final_quat(p: np.ndarray, steps: int) -> np.ndarray:
     return np.array(Rollout(model("dasr7"), 7, steps).function(p)[2][:, -1]).ravel()
 
 
-def test_magnus_error_falls_at_sixth_order(rng):
+def test_error_falls_at_eighth_order(rng):
+    """Degree-7 interpolation of ω per step (its error is O(h⁸)) and Magnus steps of order 6
+    on gaps of h/9."""
     p = large_motion("dasr7", rng, swing_deg=90.0)
-    reference = final_quat(p, 400)
-    steps = np.array([8, 12, 16, 24])
+    reference = final_quat(p, 60)
+    steps = np.array([2, 3, 4, 6])
     errors = [rotation_angle(final_quat(p, int(n)), reference) for n in steps]
     slope = np.polyfit(np.log(steps), np.log(errors), 1)[0]
-    assert -6.5 < slope < -5.5, (errors, slope)
+    assert -9.0 < slope < -7.0 and min(errors) > 1e-14, (errors, slope)
 
 
 @pytest.mark.parametrize("seed", [4, 5, 6])
 def test_default_steps_reach_the_attitude_to_1e_8_rad(seed):
     """Default N against an independent solve_ivp (rtol 1e-12) of q̇ = ½ q ⊗ (0, ω) with ω
-    from Pinocchio's centroidal map, and against the same scheme at 400 steps."""
+    from Pinocchio's centroidal map, and against the same scheme at 60 steps."""
     r, bz, ro = robot("dasr7"), bezier("dasr7"), rollout("dasr7")
     assert ro.steps == problems.options.Options().steps
     p = large_motion("dasr7", np.random.default_rng(seed), swing_deg=80.0)
@@ -87,7 +91,7 @@ def test_default_steps_reach_the_attitude_to_1e_8_rad(seed):
     assert swing[:7].max() >= 60.0 and swing[7:].max() >= 60.0
     tf = float(bz.tf_rule(p))
     exact = ref.replay_kinematics(r, bz.motion(p, tf), tf, rtol=1e-12, atol=1e-14)
-    converged = final_quat(p, 400)
+    converged = final_quat(p, 60)
     assert rotation_angle(converged, exact) < 1e-11
     final = ro.trajectory(p, tf).base_quat[-1]
     assert rotation_angle(final, exact) < 1e-8
@@ -95,8 +99,25 @@ def test_default_steps_reach_the_attitude_to_1e_8_rad(seed):
     assert rotation_angle(exact, np.array([1.0, 0, 0, 0])) > np.deg2rad(5.0)  # a large turn
 
 
+def test_default_steps_reach_the_attitude_to_1e_8_rad_on_random_points_of_the_box():
+    """Uniform points of dual_arm_reach's box (joint paths that reverse several times)
+    against solve_ivp with Pinocchio's twists, as in the test above."""
+    problem = problems.get("dual_arm_reach", compiled=False)
+    r, bz, ro = robot("dasr7"), problem.transcription.bezier, problem.transcription.rollout_model
+    points = np.random.default_rng(11).uniform(problem.lower, problem.upper, (6, problem.n_var))
+    turns = []
+    for x in points:
+        p = bz.control_points(x)
+        tf = float(bz.tf_rule(p))
+        exact = ref.replay_kinematics(r, bz.motion(p, tf), tf, rtol=1e-12, atol=1e-14)
+        assert rotation_angle(ro.trajectory(p, tf).base_quat[-1], exact) < 1e-8
+        turns.append(rotation_angle(exact, np.array([1.0, 0, 0, 0])))
+    assert max(turns) > np.deg2rad(5.0)
+
+
 def test_samples_inside_the_steps_follow_the_exact_attitude(rng):
-    """The quaternions at the Gauss nodes (interpolated ω) against solve_ivp at those times."""
+    """The quaternions at every sample (the step ends and the nodes inside) against
+    solve_ivp at those times; the approximation of IPOPT's Hessian near them."""
     r, bz, ro = robot("dasr7"), bezier("dasr7"), rollout("dasr7")
     p = large_motion("dasr7", rng, swing_deg=80.0)
     tf = float(bz.tf_rule(p))
@@ -112,9 +133,13 @@ def test_samples_inside_the_steps_follow_the_exact_attitude(rng):
                     t_eval=traj.t)
     errors = np.array([rotation_angle(a, b) for a, b in zip(traj.base_quat, sol.y.T,
                                                             strict=True)])
-    assert errors[::4].max() < 1e-8  # the step ends
-    assert errors.max() < 5e-6
+    assert errors.max() < 1e-8
     assert traj.attitude_angle().max() > np.deg2rad(5.0)
+    sym = ca.MX.sym("P", *p.shape)
+    approximate = ca.Function("approximate", [sym], [ro.approximate_attitude(sym)["quat"]])
+    near = np.array([rotation_angle(a, b) for a, b in zip(np.array(approximate(p)).T, sol.y.T,
+                                                          strict=True)])
+    assert 1e-9 < near.max() < APPROXIMATION
 
 
 def test_fixed_base_rollout_is_fixed_base_fk(rng):
@@ -122,9 +147,9 @@ def test_fixed_base_rollout_is_fixed_base_fk(rng):
     fixed = model("dasr7", "fixed")
     p = large_motion("dasr7", rng)
     out = {k: v[0] for k, v in ro.evaluate(p[None]).items()}
-    np.testing.assert_array_equal(out["quat"], np.tile([1.0, 0, 0, 0], (21, 1)))
+    np.testing.assert_array_equal(out["quat"], np.tile([1.0, 0, 0, 0], (len(ro.tau), 1)))
     np.testing.assert_array_equal(out["base_pos"], 0.0)
-    for k in range(21):
+    for k in range(len(ro.tau)):
         pos, _ = ref.ee_poses(r, out["theta"][k], np.array([1.0, 0, 0, 0]), np.zeros(3))
         np.testing.assert_allclose(out["ee_pos"][k].reshape(-1, 3), pos, atol=1e-12)
         np.testing.assert_allclose(out["ee_pos"][k].reshape(-1, 3),

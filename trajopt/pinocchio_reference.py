@@ -17,7 +17,9 @@ from scipy.integrate import solve_ivp
 from trajopt import libm
 from trajopt.bezier import derivative_basis
 from trajopt.dynamics import joint_torques, zero_momentum_twist
+from trajopt.quadrature import gauss_legendre, lagrange
 from trajopt.robot import Robot
+from trajopt.rollout import NODES  # the scheme's constant, not the CasADi model
 
 JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -67,32 +69,45 @@ def arm_points(robot: Robot, theta: np.ndarray, quat: np.ndarray,
                      + [data.oMf[arm.ee_frame].translation] for arm in robot.arms])
 
 
-def attitude_loop(robot: Robot, control_points: np.ndarray, steps: int) -> np.ndarray:
+def attitude_loop(robot: Robot, control_points: np.ndarray, steps: int,
+                  nodes: int = NODES) -> np.ndarray:
     """Base quaternions (N+1, 4) at the step ends τ_k = k/N of the rollout, by a Python loop.
 
-    Same scheme as :mod:`trajopt.rollout` (one 6th-order Magnus step per interval from ω_b at its
-    three Gauss–Legendre nodes, applied by the quaternion exponential), but every twist comes
-    from Pinocchio's centroidal map.
+    Same scheme as :mod:`trajopt.rollout` (ω_b at ``nodes`` Gauss–Legendre nodes per step, a
+    6th-order Magnus step per gap between them from their interpolating polynomial at the gap's
+    three Gauss points, applied by the quaternion exponential), but every twist comes from
+    Pinocchio's centroidal map.
     """
     p = np.asarray(control_points, dtype=float)
     degree = p.shape[1] - 1
     h = 1.0 / steps
-    offset = np.sqrt(15.0) / 10.0
-    nodes = ((np.arange(steps)[:, None] + np.array([0.5 - offset, 0.5, 0.5 + offset])) * h)
-    theta = (p @ derivative_basis(degree, nodes.ravel(), 0)).T
-    dtheta = (p @ derivative_basis(degree, nodes.ravel(), 1)).T
+    node, _ = gauss_legendre(nodes)
+    tau = ((np.arange(steps)[:, None] + node) * h).ravel()
+    theta = (p @ derivative_basis(degree, tau, 0)).T
+    dtheta = (p @ derivative_basis(degree, tau, 1)).T
     omega = np.array([zero_momentum_twist(robot, th, d)[3:]
-                      for th, d in zip(theta, dtheta, strict=True)]).reshape(steps, 3, 3)
+                      for th, d in zip(theta, dtheta, strict=True)]).reshape(steps, nodes, 3)
+    offset = np.sqrt(15.0) / 10.0
+    edges = np.concatenate([[0.0], node, [1.0]])
     quats = [np.array([1.0, 0.0, 0.0, 0.0])]
-    for w1, w2, w3 in omega:
-        # Blanes et al. (2009), for Y' = A Y with A = -[w]x, whose bracket is b x a
-        a1, a2, a3 = h * w2, np.sqrt(15.0) * h / 3 * (w3 - w1), 10 * h / 3 * (w3 - 2 * w2 + w1)
-        c1 = np.cross(a2, a1)
-        c2 = -np.cross(2 * a3 + c1, a1) / 60
-        phi = a1 + a3 / 12 + np.cross(a2 + c2, -20 * a1 - a3 + c1) / 240
-        half = np.linalg.norm(phi) / 2
-        step = np.concatenate([[float(libm.cos(half))], libm.sinc(half / np.pi) / 2 * phi])
-        quats.append(quat_multiply(quats[-1], step))
+    for w in omega:
+        q = quats[-1]
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            length = (b - a) * h
+            w1, w2, w3 = (sum(weight * w_j for weight, w_j in zip(
+                lagrange(node, a + (b - a) * c), w, strict=True))
+                for c in (0.5 - offset, 0.5, 0.5 + offset))  # elementwise: no BLAS
+            # Blanes et al. (2009), for Y' = A Y with A = -[w]x, whose bracket is b x a
+            a1 = length * w2
+            a2 = np.sqrt(15.0) * length / 3 * (w3 - w1)
+            a3 = 10 * length / 3 * (w3 - 2 * w2 + w1)
+            c1 = np.cross(a2, a1)
+            c2 = -np.cross(2 * a3 + c1, a1) / 60
+            phi = a1 + a3 / 12 + np.cross(a2 + c2, -20 * a1 - a3 + c1) / 240
+            half = np.linalg.norm(phi) / 2
+            q = quat_multiply(q, np.concatenate([[float(libm.cos(half))],
+                                                 libm.sinc(half / np.pi) / 2 * phi]))
+        quats.append(q)
     return np.array(quats)
 
 

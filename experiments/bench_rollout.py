@@ -1,13 +1,13 @@
 """Rollout throughput: the batched compiled CasADi path against a Python loop over Pinocchio.
 
-Both paths roll out the same random DASR-7 trajectories (degree 7, N Magnus steps: base
-quaternion, base position and end-effector poses) in one process; their results are checked equal
-at the step ends before anything is timed. The compiled path computes the 4N+1 samples of a
+Both paths roll out the same random DASR-7 trajectories (degree 7, N steps: base quaternion,
+base position and end-effector poses) in one process; their results are checked equal at the
+step ends before anything is timed. The compiled path computes the (s + 1)N + 1 samples of a
 :class:`~trajopt.trajectory.Trajectory` (ω_b and poses at each), the loop only the N+1 step ends.
 Prints rollouts/s for each (the best of five windows, the paths taking turns) and ends with
 ``speedup: <n>x``.
 
-    python -m experiments.bench_rollout [--batch 40] [--steps 20] [--seconds 3]
+    python -m experiments.bench_rollout [--batch 40] [--steps 8] [--seconds 3]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from problems.robots import load
 from trajopt import pinocchio_reference as ref
 from trajopt.bezier import BezierJoints
 from trajopt.kinematics import FreeFloatingModel
-from trajopt.rollout import Rollout
+from trajopt.rollout import NODES, Rollout
 
 THETA0 = np.deg2rad([0.0, 45.0, 0.0, -90.0, 0.0, 45.0, 0.0] * 2)
 
@@ -86,7 +86,8 @@ def report(rates: dict[str, float], fast: str, baseline: str) -> float:
 def main(argv: list[str] | None = None) -> float:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=40, help="rollouts per batched call")
-    parser.add_argument("--steps", type=int, default=20, help="integrator steps N")
+    parser.add_argument("--steps", type=int, default=Rollout.__init__.__defaults__[0],
+                        help="integrator steps N")
     parser.add_argument("--seconds", type=float, default=3.0,
                         help="time per path, s (taken in turns)")
     parser.add_argument("--seed", type=int, default=0)
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> float:
     worst = 0.0
     for i in range(min(4, args.batch)):
         loop = ref.rollout_loop(robot, curves[i], args.steps)
-        ends = slice(0, None, 4)  # the step ends among the samples
+        ends = slice(0, None, NODES + 1)  # the step ends among the samples
         worst = max(worst, np.abs(batch["quat"][i, ends] - loop["quat"]).max(),
                     np.abs(batch["ee_pos"][i, ends].reshape(loop["ee_pos"].shape)
                            - loop["ee_pos"]).max())

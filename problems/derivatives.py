@@ -2,7 +2,7 @@
 
 CasADi differentiates an NLP as one graph: its Lagrangian Hessian is a forward sweep over the
 adjoint sweep per decision variable, and every sweep runs every kernel again, so the ω_b kernel
-at the 3N Gauss nodes and the clearance kernel at the check times are differentiated once per
+at the sN Gauss nodes and the clearance kernel at the check times are differentiated once per
 variable. Here these kernels are *lifted*: the cost and the rows are first built with a symbol ℓ
 in place of each mapped kernel's output (f̃(z, ℓ), g̃(z, ℓ)), the kernel's inputs u(z) being
 linear in z (Bézier samples). With ℓ = κ(u(z)), D = ∂ℓ/∂z = blockdiag(∂κ/∂u) ∂u/∂z and

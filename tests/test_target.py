@@ -221,7 +221,7 @@ def test_the_tumbling_capture_plans_clear_of_the_target(solver):
     mine, freed = independent_target_clearances(p, traj)
     theirs = p.target_clearances(traj)
     assert np.abs(mine - theirs).max() <= 1e-6  # the compiled kernel, at every sample
-    # every capsule d_safe away from the body and the panel, at all 4N + 1 samples, but in
+    # every capsule d_safe away from the body and the panel, at all (s + 1)N + 1 samples, but in
     # the approach corridor
     assert mine[~freed].min() >= p.options.d_safe - 1e-6
     check = replay(p, traj)

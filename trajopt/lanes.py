@@ -4,7 +4,7 @@
 returns a Function with the same inputs and outputs whose generated C runs the kernel's
 instruction list on GCC vector types (``vector_size``) over blocks of ``width`` iterations, so
 one vector instruction does the work of ``width`` scalar ones (the ω_b kernel at the rollout's
-3N Gauss nodes and the clearances at the check times are ≈ 5/6 of ``evaluate``).
+sN Gauss nodes and the clearances at the check times are ≈ 5/6 of ``evaluate``).
 
 The width is that of one vector register (:func:`lane_width`: 8 doubles with AVX-512, 4 with
 AVX2, 2 with SSE2). A wider vector than the registers is split by gcc into several registers

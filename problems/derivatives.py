@@ -23,7 +23,8 @@ derivative, summed in another order: equal to rounding (tests compare both).
 The Hessian may be taken of other terms than f and g, with the same rows: a scenario's is that
 of its cheaper attitude rollout (:meth:`~trajopt.rollout.Rollout.approximate_attitude`). IPOPT's
 steps then follow a Hessian that differs slightly from that of f and g, while its stopping test
-(∇f, ∂g, g) is exact, so it stops where it would with the exact Hessian, to its tolerance.
+(∇f, ∂g, g) is exact: any point where it stops is a KKT point of f and g to its tolerance, though
+its path, and so which local optimum it reaches, follow the approximation.
 """
 
 from __future__ import annotations

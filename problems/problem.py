@@ -58,9 +58,9 @@ class NLP:
 
     @property
     def derivatives(self) -> dict[str, ca.Function] | None:
-        """Exact ``grad_f``, ``jac_g`` and ``hess_lag`` with the signatures of IPOPT's
-        nlpsol, cheaper than CasADi's differentiation of f and g (:mod:`problems.derivatives`);
-        None: CasADi's."""
+        """Exact ``grad_f`` and ``jac_g``, and ``hess_lag`` (exact, or that of the terms of
+        :attr:`hessian_parts`' ``model``), with the signatures of IPOPT's nlpsol, cheaper than
+        CasADi's differentiation of f and g (:mod:`problems.derivatives`); None: CasADi's."""
         built = self._derived()
         return None if built is None else built[0]
 

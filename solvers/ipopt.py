@@ -77,8 +77,9 @@ class IpoptOptions:
 
 
 HESSIANS = ("exact", "modified", "limited-memory")
-"""The ``hessian`` option's values: the exact Lagrangian Hessian, the same made positive
-definite (:mod:`solvers.modified_hessian`), or IPOPT's quasi-Newton approximation."""
+"""The ``hessian`` option's values: the NLP's Lagrangian Hessian (a scenario's is the exact
+Hessian of its approximate attitude rollout, :mod:`problems.derivatives`), the same made
+positive definite (:mod:`solvers.modified_hessian`), or IPOPT's quasi-Newton approximation."""
 DEFAULTS = {f.name: f.default for f in fields(IpoptOptions)}
 """Every option's default, by name."""
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
@@ -129,8 +130,10 @@ class Ipopt:
 
     ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
 
-    Options (defaults in brackets): hessian [``"exact"``, with IPOPT's own inertia correction;
-    ``"modified"``: the exact Lagrangian Hessian with its eigenvalues replaced by their
+    Options (defaults in brackets): hessian [``"exact"``, the NLP's own Lagrangian Hessian (a
+    scenario's: that of its approximate attitude rollout; the gradient and Jacobian are
+    exact), with IPOPT's own inertia correction;
+    ``"modified"``: that Lagrangian Hessian with its eigenvalues replaced by their
     absolute values, positive definite (:mod:`solvers.modified_hessian`: fewer iterations on
     most tasks, other local optima); or ``"limited-memory"``];
     max_iterations [500] per start; tol [1e-4] (IPOPT's scaled NLP error: dual infeasibility
@@ -324,8 +327,8 @@ def _compiled(functions: list[ca.Function], hessian: bool,
     :data:`DERIVATIVE_FLAGS`; with ``hessian`` the last is the Hessian, the larger part of the
     code, which builds at :data:`HESSIAN_FLAGS` beside the others' library (the kernels they
     share are compiled twice, for a shorter wait on a new robot): in a library per term when
-    its ``parts`` are known (its lifted values then build with the Jacobian, whose code they
-    share, and Tᵀ∇²L̃T at :data:`DERIVATIVE_FLAGS`). Also whether every library built and
+    its ``parts`` are known (its lifted values then build in the Jacobian's library, and
+    Tᵀ∇²L̃T at :data:`DERIVATIVE_FLAGS`). Also whether every library built and
     loaded (a failed one leaves its Functions on the VM, with a warning)."""
     def complete(groups: list[list[ca.Function]]) -> bool:
         return all(fn.is_a("External") for group in groups for fn in group)

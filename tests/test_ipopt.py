@@ -38,9 +38,9 @@ def test_nlp_derivatives_match_finite_differences():
 
 
 
-HESSIAN_APPROXIMATION = 1e-3
+HESSIAN_APPROXIMATION = 3e-4
 """Column-wise relative error of the Hessian of the approximate rollout against that of f and g
-(≤ 6e-5 on dual_arm_reach at its guess and optimum)."""
+(≤ 6e-5 on dual_arm_reach at its guess and optimum), central differences' error included."""
 
 
 def _random_point(nlp, rng: np.random.Generator) -> np.ndarray:

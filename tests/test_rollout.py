@@ -69,15 +69,16 @@ def final_quat(p: np.ndarray, steps: int) -> np.ndarray:
     return np.array(Rollout(model("dasr7"), 7, steps).function(p)[2][:, -1]).ravel()
 
 
-def test_error_falls_at_eighth_order(rng):
-    """Degree-7 interpolation of ω per step (its error is O(h⁸)) and Magnus steps of order 6
-    on gaps of h/9."""
-    p = large_motion("dasr7", rng, swing_deg=90.0)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_error_falls_at_sixth_order_or_faster(seed):
+    """6th-order Magnus steps on gaps of the step's length over ten, from the degree-8
+    interpolant of ω (its error O(h⁹)): the fitted order is 6 or more."""
+    p = large_motion("dasr7", np.random.default_rng(seed), swing_deg=90.0)
     reference = final_quat(p, 60)
     steps = np.array([2, 3, 4, 6])
     errors = [rotation_angle(final_quat(p, int(n)), reference) for n in steps]
     slope = np.polyfit(np.log(steps), np.log(errors), 1)[0]
-    assert -9.0 < slope < -7.0 and min(errors) > 1e-14, (errors, slope)
+    assert -10.0 < slope < -5.5 and min(errors) > 1e-14, (errors, slope)
 
 
 @pytest.mark.parametrize("seed", [4, 5, 6])

@@ -96,7 +96,7 @@ def attitude_loop(robot: Robot, control_points: np.ndarray, steps: int,
             length = (b - a) * h
             w1, w2, w3 = (sum(weight * w_j for weight, w_j in zip(
                 lagrange(node, a + (b - a) * c), w, strict=True))
-                for c in (0.5 - offset, 0.5, 0.5 + offset))  # elementwise: no BLAS
+                for c in (0.5 - offset, 0.5, 0.5 + offset))  # sums, not a BLAS product
             # Blanes et al. (2009), for Y' = A Y with A = -[w]x, whose bracket is b x a
             a1 = length * w2
             a2 = np.sqrt(15.0) * length / 3 * (w3 - w1)

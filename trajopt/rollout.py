@@ -11,7 +11,7 @@ Gauss points, applied by the quaternion exponential (unit norm to rounding). So 
 is the running product itself, and Φ_int = ∫₀¹ δφ² dτ is s-node Gauss quadrature per step. At
 the default N = 8 the final attitude is within 1e-8 rad of a converged reference on uniform
 points of the DASR-7 boxes, joint paths that reverse several times (3-node Magnus steps need
-N = 40 for that: twice the ω_b evaluations).
+N = 40 for that: 120 evaluations of ω_b against 72).
 
 IPOPT's Lagrangian Hessian is taken of a cheaper rollout of the same samples
 (:meth:`Rollout.approximate_attitude`: 3-node Magnus steps, the samples inside them from the
@@ -55,7 +55,8 @@ eight SIMD lanes) keep the final attitude within 1e-8 rad on uniform points of t
 8 × 9, 12 × 5 and 16 × 4 do not."""
 SUBSTEPS = 1
 """3-node Magnus steps per step in :meth:`Rollout.approximate_attitude` (3N evaluations of
-ω_b): with two, IPOPT took as many iterations over 20 tasks, each of them slower."""
+ω_b): with two, IPOPT took as many iterations over 20 tasks (within 3 %, either way), each of
+them slower."""
 GAUSS_NODES = np.array([0.5 - math.sqrt(15) / 10, 0.5, 0.5 + math.sqrt(15) / 10])  # in a step
 SMALL_ANGLE = 1e-8  # (|φ|/2)² below which exp uses its series (error < 1e-27)
 NODE, WEIGHT = gauss_legendre(NODES)
@@ -239,9 +240,9 @@ class Rollout:
 
     def approximate_attitude(self, p: ca.MX, mapped: Mapper = plain_map) -> dict[str, ca.MX]:
         """:meth:`attitude` at the same samples by :data:`SUBSTEPS` 3-node Magnus steps per
-        step (``omega`` at :attr:`approximate_gauss`): 1e-6 to 1e-4 rad from it on large motions,
-        from a third of its ω_b evaluations. The NLP's Lagrangian Hessian is taken of this (its
-        iterates, not where they stop, depend on it)."""
+        step (``omega`` at :attr:`approximate_gauss`): 1e-6 to 6e-5 rad from it on large motions,
+        from a third of its ω_b evaluations. The NLP's Lagrangian Hessian is taken of this: IPOPT's
+        path depends on it, its stopping test (of the accurate terms) does not."""
         nodes = self._curve(p, self.approximate_gauss)
         omega = mapped(self.model.base_omega, nodes[0].shape[1])(*nodes)
         return self._samples(approximate_step(self.steps, SUBSTEPS), omega, omega, p)

@@ -209,7 +209,7 @@ def derivatives(z: ca.MX, p: ca.MX, first: LiftedTerms, curvature: LiftedTerms |
     along = ca.jacobian(ca.gradient(moved, delta, ONE), delta, ONE)
     along = ca.substitute(along, delta, ca.DM.zeros(n_z))
     # the Hessian in Functions for libraries that gcc builds side by side: the lifted values
-    # and D (with the Jacobian's code), Tᵀ ∇²L̃ T, and each kernel's curvature
+    # and D (of the Hessian's own terms), Tᵀ ∇²L̃ T, and each kernel's curvature
     kernels = tuple(ca.Function(f"nlp_hess_curvature_{item.kernel.name()}",
                                 [z, p, *symbols, lam_f, lam_g], [h])
                     for item, h in zip(curvature.lifted, curvatures, strict=True))

@@ -35,8 +35,15 @@ from dataclasses import dataclass
 import casadi as ca
 
 ONE = {"helper_options": {"max_num_dir": 1}}
-"""Options of the graph-level derivatives: one direction per sweep, whose code is a fraction of
-the size of many (the kernels' derivatives are then generated once per kind of sweep)."""
+"""Options of the graph-level gradients: one direction per sweep (an adjoint sweep has one)."""
+DIRECTIONS = 4
+"""Directions per sweep of the graph-level Jacobian of g and Hessian of L̃, and of the Functions
+they call: a sweep per direction evaluates the graph's values (and the Hessian's adjoints) again
+for each of its directions, a sweep of four shares them. The kernels that the graphs call take
+one direction per call (:data:`trajopt.kinematics.ONE_DIRECTION`), so that only the graphs'
+code, not the kernels', grows with the directions."""
+SEVERAL = {"helper_options": {"max_num_dir": DIRECTIONS}}
+"""Options of the graph-level Jacobians: :data:`DIRECTIONS` per sweep."""
 
 Derivatives = tuple[ca.Function, ca.Function, int]
 """A kernel's (u → (κ, ∂κ/∂u), (u, a) → ∇²_u aᵀκ(u), size of u), u its stacked inputs."""
@@ -191,8 +198,8 @@ def derivatives(z: ca.MX, p: ca.MX, first: LiftedTerms, curvature: LiftedTerms |
     grad = ca.gradient(first.cost, z, ONE)
     for s, d in zip(symbols, ds, strict=True):
         grad += ca.mtimes(d.T, ca.vec(ca.gradient(first.cost, s, ONE)))
-    rows = ca.Function("rows", [z, p, *symbols], [first.rows], {"max_num_dir": 1})
-    jac_g = ca.jacobian(rows(z + delta, p, *shifted(first, ds, [True] * len(ds))), delta, ONE)
+    rows = ca.Function("rows", [z, p, *symbols], [first.rows], {"max_num_dir": DIRECTIONS})
+    jac_g = ca.jacobian(rows(z + delta, p, *shifted(first, ds, [True] * len(ds))), delta, SEVERAL)
     jac_g = ca.substitute(jac_g, delta, ca.DM.zeros(n_z))
     # the lifted symbols and D replaced by their values
     outer, inner = [z, p, *symbols, *ds], [z, p, *values, *jacobians]
@@ -204,9 +211,9 @@ def derivatives(z: ca.MX, p: ca.MX, first: LiftedTerms, curvature: LiftedTerms |
     ds = [ca.MX.sym(f"D{i}", d.sparsity()) for i, d in enumerate(jacobians)]
     lagrangian = lam_f * curvature.cost + ca.dot(lam_g, curvature.rows)
     moved = ca.Function("lagrangian", [z, p, lam_f, lam_g, *symbols], [lagrangian],
-                        {"max_num_dir": 1})(z + delta, p, lam_f, lam_g,
+                        {"max_num_dir": DIRECTIONS})(z + delta, p, lam_f, lam_g,
                                             *shifted(curvature, ds, curved))
-    along = ca.jacobian(ca.gradient(moved, delta, ONE), delta, ONE)
+    along = ca.jacobian(ca.gradient(moved, delta, ONE), delta, SEVERAL)
     along = ca.substitute(along, delta, ca.DM.zeros(n_z))
     # the Hessian in Functions for libraries that gcc builds side by side: the lifted values
     # and D (of the Hessian's own terms), Tᵀ ∇²L̃ T, and each kernel's curvature

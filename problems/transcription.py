@@ -28,7 +28,15 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from problems.derivatives import HessianParts, Lift, Lifted, LiftedTerms, blocks, derivatives
+from problems.derivatives import (
+    DIRECTIONS,
+    HessianParts,
+    Lift,
+    Lifted,
+    LiftedTerms,
+    blocks,
+    derivatives,
+)
 from problems.obstacles import TargetClearances
 from problems.options import Options
 from problems.parameters import Parameters, task_numbers
@@ -470,7 +478,7 @@ class BezierShooting:
         the NLP's ``at`` = (x, t_f, p) of z."""
         symbols = [item.out for item in lift.lifted]
         cost, rows = ca.Function("nlp_lifted", [x, tf, p, *symbols], list(terms),
-                                 {"max_num_dir": 1})(*at, *symbols)
+                                 {"max_num_dir": DIRECTIONS})(*at, *symbols)
         inputs = ca.Function("nlp_lifted_inputs", [x, tf, p],
                              [ca.vertcat(*item.args) for item in lift.lifted]).call(list(at))
         items = [Lifted(item.kernel, item.n, (u,), item.out, item.derivatives)

@@ -206,9 +206,6 @@ class Ipopt:
         if o.max_time is not None:
             ipopt["max_wall_time"] = float(o.max_time)
         ipopt.update(o.ipopt_options or {})
-        # one direction per derivative sweep: each map'd SX kernel then has one forward and
-        # one forward-over-adjoint derivative, where four directions (CasADi's default 64
-        # is worse) made 9 MB of Hessian code, minutes of gcc, for 30 % faster calls
         # the task's numbers are the parameters p: NLPs of one structure share their code,
         # and in one process their nlpsol (SHARED)
         settings = {"ipopt": ipopt, "print_time": False, "error_on_fail": False}
@@ -233,6 +230,8 @@ class Ipopt:
         needed = [(option, name) for option, name in DERIVATIVES
                   if option != "hess_lag" or o.hessian != "limited-memory"]
         with CASADI_LOCK:
+            # CasADi's own derivatives (of an NLP without its own) one direction per sweep:
+            # four directions through the whole graph made 9 MB of Hessian code, minutes of gcc
             oracle = ca.Function("nlp", [nlp.z, nlp.p], [nlp.f, nlp.g], ["x", "p"],
                                  ["f", "g"], {"max_num_dir": 1})
             # the problem's own exact derivatives where it has them (cheaper than CasADi's

@@ -28,6 +28,13 @@ import pinocchio as pin
 from trajopt.robot import Robot
 from trajopt.spatial import axis_rotation, inverse_sym3, skew
 
+ONE_DIRECTION = {"max_num_dir": 1}
+"""Options of the kernels that graphs call directly (not through a map): their derivatives take
+one direction per call, so that a sweep of a graph in several directions
+(:data:`problems.derivatives.DIRECTIONS`) calls a kernel's one-direction derivative for each,
+where CasADi would generate the kernel's code anew for all of them at once (a kernel mapped over
+samples is derived in its map's directions whatever its options)."""
+
 BASES = ("floating", "fixed")
 AXIS_OF = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
            "JointModelRZ": (0.0, 0.0, 1.0)}
@@ -163,7 +170,8 @@ class FreeFloatingModel:
                                        ["theta"], ["rot", "pos"])
         self.link_coms = ca.Function("link_coms", [theta], [ca.horzcat(*e["coms"])],
                                      ["theta"], ["com"])
-        self.system_com = ca.Function("system_com", [theta], [e["c"]], ["theta"], ["c"])
+        self.system_com = ca.Function("system_com", [theta], [e["c"]], ["theta"], ["c"],
+                                      ONE_DIRECTION)
         self.locked_inertia = ca.Function("locked_inertia", [theta], [e["I"]],
                                           ["theta"], ["I"])
         self.coupling = ca.Function("coupling", [theta], [e["H"]], ["theta"], ["H"])
@@ -184,7 +192,8 @@ class FreeFloatingModel:
         self.centroidal_map = ca.Function("centroidal_map", [theta], [centroidal],
                                           ["theta"], ["A"])
         self.generalized_jacobian = ca.Function("generalized_jacobian", [theta],
-                                                [ca.vertcat(*e["J_g"])], ["theta"], ["J_g"])
+                                                [ca.vertcat(*e["J_g"])], ["theta"], ["J_g"],
+                                                ONE_DIRECTION)
         self.n_arms = len(robot.arms)
 
     def expressions(self, theta: ca.SX, rate: ca.SX) -> dict:

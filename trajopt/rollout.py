@@ -42,7 +42,7 @@ from trajopt.batch import BatchedFunction
 from trajopt.bezier import bernstein, derivative_basis
 from trajopt.codegen import compile_function
 from trajopt.files import identifier
-from trajopt.kinematics import FreeFloatingModel
+from trajopt.kinematics import ONE_DIRECTION, FreeFloatingModel
 from trajopt.lanes import Mapper, plain_map
 from trajopt.quadrature import gauss_legendre, lagrange
 from trajopt.spatial import quat_multiply, quat_to_rotation
@@ -142,7 +142,7 @@ def step_product() -> ca.Function:
     q = [q0]
     for j in range(NODES + 1):
         q.append(quat_multiply(q[-1], e[:, j]))
-    return ca.Function("step_product", [q0, e], [q[-1], ca.horzcat(*q[1:-1])])
+    return ca.Function("step_product", [q0, e], [q[-1], ca.horzcat(*q[1:-1])], ONE_DIRECTION)
 
 
 def approximate_step(steps: int, substeps: int) -> ca.Function:
@@ -162,7 +162,8 @@ def approximate_step(steps: int, substeps: int) -> ca.Function:
             at_nodes.append(quat_multiply(q, quat_exp(phi)))
         moments = [h * (wj @ row) for row in MAGNUS_MOMENTS]
         q = quat_multiply(q, quat_exp(magnus_rotation(*moments)))
-    return ca.Function("approximate_step", [q0, w], [q, ca.horzcat(*at_nodes)])
+    return ca.Function("approximate_step", [q0, w], [q, ca.horzcat(*at_nodes)],
+                       ONE_DIRECTION)
 
 
 def sample_grid(steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -188,7 +189,7 @@ def pose_kernel(model: FreeFloatingModel) -> ca.Function:
         r_b = r_g - rot_b @ e["c"]
     ee_pos = ca.vertcat(*[r_b + rot_b @ p for p in e["ee_pos"]])
     ee_rot = ca.vertcat(*[ca.reshape((rot_b @ r).T, 9, 1) for r in e["ee_rot"]])
-    return ca.Function("pose_kernel", [theta, q, r_g], [r_b, ee_pos, ee_rot])
+    return ca.Function("pose_kernel", [theta, q, r_g], [r_b, ee_pos, ee_rot], ONE_DIRECTION)
 
 
 class Rollout:

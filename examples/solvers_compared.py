@@ -15,6 +15,7 @@ runs = {
     "paper's PSO": trajopt.ConstrainedPSO.paper(max_evaluations=12_000).solve(p, seed=0),
     "default swarm": swarm.solve(p, seed=0),
     "IPOPT": trajopt.Ipopt().solve(p),                        # from the default guess
+    "IPOPT, exact Hessian": trajopt.Ipopt(hessian="exact").solve(p),  # the paper's baseline
     "Hybrid": trajopt.Hybrid().solve(p, seed=0),              # swarm, then IPOPT
 }
 runs["IPOPT from the swarm"] = trajopt.Ipopt().solve(p, x0=runs["default swarm"].x)

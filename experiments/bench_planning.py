@@ -17,8 +17,8 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
   timed solves (the one-off cost of the first solve of a structure, which the cold first plan
   includes); IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
-  Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: IPOPT's
-  own default);
+  Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: each
+  one's own: IPOPT's is ``"modified"``, the Hybrid's stage ``"exact"``);
 * **cold first plan** (``panda_pair`` unless ``--cold`` names others): a fresh process with an
   empty kernel cache, from loading the robot to IPOPT's first successful plan, every compile
   included.
@@ -55,7 +55,6 @@ from problems.statement import Scenario
 from problems.target import Target
 from problems.tasks import StaticTargets
 from solvers import Hybrid, Ipopt
-from solvers.ipopt import DEFAULTS
 from trajopt import codegen
 
 TASKS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach",
@@ -94,13 +93,14 @@ def libraries() -> set[str]:
     return {path.name for path in codegen.cache_dir().glob("*.so")}
 
 
-def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict:
+def measure(task: str, repeats: int, hessian: str | None = None) -> dict:
     """The warm measurements of one task (see the module docstring), IPOPT (the Hybrid's too)
-    with its ``hessian`` option."""
+    with the ``hessian`` option given (None: each one's default)."""
     p = problem(task)
     x0 = p.default_guess()
     p.evaluate(x0)
-    ipopt = Ipopt(hessian=hessian)
+    given = {} if hessian is None else {"hessian": hessian}
+    ipopt = Ipopt(**given)
     ipopt.prepare(p)  # built, or loaded from the cache: the robot is built from here on
     before = libraries()
     evaluated, planned, succeeded = [], [], 0
@@ -109,10 +109,11 @@ def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict
         q = ScenarioProblem(new_task(p, variant))  # the scenario's option defaults, as p's
         q.evaluate((q.lower + q.upper) / 2)
         evaluated.append(time.perf_counter() - start)
-        plan = Ipopt(hessian=hessian).solve(q)  # a new object: the NLP solver is p's (shared)
+        plan = Ipopt(**given).solve(q)  # a new object: the NLP solver is p's (shared)
         planned.append(time.perf_counter() - start)
         succeeded += bool(plan.success)
-    row = {"task": task, "hessian": hessian, "new_task_s": float(np.median(evaluated)),
+    row = {"task": task, "hessian": ipopt.options.hessian,
+           "new_task_s": float(np.median(evaluated)),
            "new_task_plan_s": float(np.median(planned)), "new_task_plan_success": succeeded,
            "new_task_builds": len(libraries() - before)}
     runs = [ipopt.solve(p) for _ in range(repeats)]
@@ -125,35 +126,37 @@ def measure(task: str, repeats: int, hessian: str = DEFAULTS["hessian"]) -> dict
                                                    for b in best])),
         "ipopt_derivative_share": float(np.median([b["derivative_time"] / b["time"]
                                                    for b in best]))})
-    hybrid = Hybrid(ipopt={"hessian": hessian})
-    hybrid.ipopt.prepare(p)  # IPOPT's NLP solver above (same structure and settings)
+    hybrid = Hybrid(ipopt=given or None)
+    hybrid.ipopt.prepare(p)  # built before the timed solves, as IPOPT's above
     runs = [hybrid.solve(p, seed=seed) for seed in range(repeats)]
-    row.update({"hybrid_success": sum(r.success for r in runs),
+    row.update({"hybrid_hessian": hybrid.ipopt.options.hessian,
+                "hybrid_success": sum(r.success for r in runs),
                 "hybrid_s": float(np.median([r.wall_time for r in runs])),
                 "hybrid_pso_s": float(np.median([r.info["pso"].wall_time for r in runs]))})
     return row
 
 
-def cold(task: str, hessian: str = DEFAULTS["hessian"]) -> dict:
+def cold(task: str, hessian: str | None = None) -> dict:
     """The cold first plan of ``task`` in a fresh process with an empty kernel cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "TRAJOPT_CACHE": cache}
         start = time.perf_counter()
+        given = [] if hessian is None else ["--hessian", hessian]
         done = subprocess.run([sys.executable, "-m", "experiments.bench_planning",
-                               "--cold-child", task, "--hessian", hessian], env=env,
+                               "--cold-child", task, *given], env=env,
                               capture_output=True, text=True, check=True)
         total = time.perf_counter() - start
     out = json.loads(done.stdout.strip().splitlines()[-1])
     return {**out, "cold_process_s": total}
 
 
-def cold_child(task: str, hessian: str) -> None:
+def cold_child(task: str, hessian: str | None) -> None:
     """In the fresh process: from loading the robot to IPOPT's first plan, as a user would
     (IPOPT's derivatives and ``evaluate`` build side by side); prints JSON."""
     start = time.perf_counter()
     p = problem(task)
     stated = time.perf_counter()
-    r = Ipopt(hessian=hessian).solve(p)
+    r = Ipopt(**({} if hessian is None else {"hessian": hessian})).solve(p)
     end = time.perf_counter()
     print(json.dumps({"cold_success": bool(r.success), "cold_plan_s": end - start,
                       "cold_state_s": stated - start, "cold_solve_s": r.wall_time}))
@@ -164,7 +167,8 @@ COLUMNS = {
     "new_task_plan_s": "new task → IPOPT's plan (s)", "new_task_builds": "builds",
     "ipopt_success": "IPOPT k/n", "ipopt_s": "IPOPT (s)", "ipopt_iterations": "iterations",
     "ipopt_ms_per_iteration": "ms/iteration", "ipopt_derivative_share": "in derivatives",
-    "hybrid_success": "Hybrid k/n", "hybrid_s": "Hybrid (s)", "hybrid_pso_s": "its swarm (s)",
+    "hybrid_hessian": "Hybrid's Hessian", "hybrid_success": "Hybrid k/n",
+    "hybrid_s": "Hybrid (s)", "hybrid_pso_s": "its swarm (s)",
     "cold_plan_s": "cold first plan (s)"}
 
 
@@ -196,8 +200,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--task", action="append", choices=TASKS, help="default: all")
     parser.add_argument("--cold", action="append", choices=TASKS,
                         help="tasks whose cold first plan is measured (default: panda_pair)")
-    parser.add_argument("--hessian", choices=("exact", "modified"), default=DEFAULTS["hessian"],
-                        help="IPOPT's Hessian, the Hybrid's too (default: IPOPT's default)")
+    parser.add_argument("--hessian", choices=("exact", "modified"),
+                        help="IPOPT's Hessian, the Hybrid's too (default: each one's own)")
     parser.add_argument("--out", type=Path, help="directory for planning.md and planning.csv")
     parser.add_argument("--cold-child", choices=TASKS, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -207,7 +211,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
     print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, load average "
-          f"{os.getloadavg()[0]:.2f}; IPOPT's Hessian: {args.hessian}", flush=True)
+          f"{os.getloadavg()[0]:.2f}; IPOPT's Hessian: {args.hessian or 'default'}", flush=True)
     before = evaluate_rate(1.0)
     rows = []
     for task in args.task or TASKS:

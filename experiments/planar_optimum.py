@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> dict:
     by_merit = np.argsort(F + 1e3 * V, kind="stable")[: args.starts]  # ties by index: numpy
     # sorts with processor-specific code whose order of equal keys differs
     starts = grid[np.unique(np.concatenate([by_rules, by_merit]))]
-    ipopt = Ipopt(max_iterations=300)
+    ipopt = Ipopt(hessian="exact", max_iterations=300)  # the Hessian the reference was made with
     best = None
     for x0 in starts:
         r = ipopt.solve(p, x0=x0)

@@ -304,7 +304,8 @@ def preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dic
                                               []))
         specs.append(spec)
         settings = spec.solver_options if spec.solver_type == "Ipopt" else \
-            spec.solver_options.get("ipopt", {}) if spec.solver_type == "Hybrid" else None
+            {**solvers.hybrid.POLISH, **spec.solver_options.get("ipopt", {})} \
+            if spec.solver_type == "Hybrid" else None
         if settings is not None and settings.get("compiled", True):
             ipopt = {"hessian": settings.get("hessian", solvers.ipopt.DEFAULTS["hessian"])}
             if ipopt not in build[2]:

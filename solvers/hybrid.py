@@ -17,6 +17,11 @@ SWARM_BUDGET = {"max_evaluations": 12_000}
 """The swarm stage's budget when ``pso`` gives none: the paper's 12,000 evaluations (its 40
 particles × 300 iterations). A longer search leaves IPOPT about as much to do and costs more in
 all (the comparison is in docs/results.md)."""
+POLISH = {"hessian": "exact"}
+"""The IPOPT stage's defaults where they differ from :class:`Ipopt`'s: the exact Hessian with
+IPOPT's inertia correction. The swarm's points on ``dual_arm_reach`` lie in its valley of optima
+(Φ_int ≈ 0), along which the modified Hessian's steps run on and off the task rows: twice the
+iterations there, where on the other bundled tasks the two are about even."""
 
 
 class Hybrid:
@@ -26,10 +31,11 @@ class Hybrid:
 
     Runs :class:`ConstrainedPSO` with the ``pso`` options (with no budget among them, the
     paper's 12,000 evaluations: :data:`SWARM_BUDGET`), then :class:`Ipopt` with the ``ipopt``
-    options from the swarm's best point, and keeps the polished point only if it is
-    strictly better by Deb's rules (like scipy's ``polish``). Both stages are in ``info``. Its
-    ``success`` is that of the point it returns (the problem's criteria): an IPOPT stage that
-    stops at its iteration cap with a better point is a normal end of the hybrid.
+    options (over :data:`POLISH`) from the swarm's best point, and keeps the polished point
+    only if it is strictly better by Deb's rules (like scipy's ``polish``). Both stages are in
+    ``info``. Its ``success`` is that of the point it returns (the problem's criteria): an
+    IPOPT stage that stops at its iteration cap with a better point is a normal end of the
+    hybrid.
     """
 
     name = "hybrid"
@@ -46,7 +52,7 @@ class Hybrid:
             except ValueError as error:
                 raise ValueError(f"{error}: the Hybrid's default swarm budget; give pso a "
                                  f"budget of its own") from None
-        self.ipopt = Ipopt(**(ipopt or {}))
+        self.ipopt = Ipopt(**{**POLISH, **(ipopt or {})})
 
     def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:

@@ -41,7 +41,7 @@ class IpoptOptions:
     """The options of :class:`Ipopt`, checked when made (errors name the option and the value);
     docs/solvers.md has their reference, :class:`Ipopt` their meaning."""
 
-    hessian: str = "exact"
+    hessian: str = "modified"
     max_iterations: int = 500
     tol: float = 1e-4
     constr_viol_tol: float = 1e-8
@@ -79,7 +79,8 @@ class IpoptOptions:
 HESSIANS = ("exact", "modified", "limited-memory")
 """The ``hessian`` option's values: the NLP's Lagrangian Hessian (a scenario's is the exact
 Hessian of its approximate attitude rollout, :mod:`problems.derivatives`), the same made
-positive definite (:mod:`solvers.modified_hessian`), or IPOPT's quasi-Newton approximation."""
+positive definite (:mod:`solvers.modified_hessian`, the default), or IPOPT's quasi-Newton
+approximation."""
 DEFAULTS = {f.name: f.default for f in fields(IpoptOptions)}
 """Every option's default, by name."""
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
@@ -130,12 +131,13 @@ class Ipopt:
 
     ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
 
-    Options (defaults in brackets): hessian [``"exact"``, the NLP's own Lagrangian Hessian (a
-    scenario's: that of its approximate attitude rollout; the gradient and Jacobian are
-    exact), with IPOPT's own inertia correction;
-    ``"modified"``: that Lagrangian Hessian with its eigenvalues replaced by their
-    absolute values, positive definite (:mod:`solvers.modified_hessian`: fewer iterations on
-    most tasks, other local optima); or ``"limited-memory"``];
+    Options (defaults in brackets): hessian [``"modified"``, the NLP's own Lagrangian Hessian
+    (a scenario's: that of its approximate attitude rollout; the gradient and Jacobian are
+    exact) with its eigenvalues replaced by their absolute values, positive definite
+    (:mod:`solvers.modified_hessian`: IPOPT factorises once per iteration and takes fewer
+    iterations from the default guess, to other local optima at times); ``"exact"``: that
+    Lagrangian Hessian with IPOPT's own inertia correction (the paper's comparison runs it);
+    or ``"limited-memory"``];
     max_iterations [500] per start; tol [1e-4] (IPOPT's scaled NLP error: dual infeasibility
     in units of the NLP's cost, (1°)² or s, per unit of x); constr_viol_tol [1e-8] (the
     constraint rows, unscaled); max_time [None] (s, per

@@ -41,10 +41,11 @@ def test_solvers_compared_runs_every_solver_to_success(tmp_path):
     out = run("solvers_compared.py", "single_arm_reach", cwd=tmp_path)
     rows = re.findall(r"^\s*(.+?): success (\w+)\s+objective\s+([\d.e+-]+)", out, re.M)
     assert [label for label, _, _ in rows] == ["paper's PSO", "default swarm", "IPOPT",
-                                               "Hybrid", "IPOPT from the swarm"]
+                                               "IPOPT, exact Hessian", "Hybrid",
+                                               "IPOPT from the swarm"]
     assert all(success == "True" for _, success, _ in rows)
-    ipopt = float(rows[2][2])
-    assert ipopt == pytest.approx(15.86, abs=0.01)  # results/paper: IPOPT's Φ_int, deg²
+    exact = float(rows[3][2])
+    assert exact == pytest.approx(15.86, abs=0.01)  # results/paper: IPOPT's Φ_int, deg²
 
 
 def test_quickstart_plans_the_dual_arm_reach(tmp_path):

@@ -122,7 +122,8 @@ def test_compiled_derivatives_match_the_virtual_machine():
     compiled (the Hessian as the sum of its compiled parts), against the same Functions on
     CasADi's VM."""
     p = problems.get("single_arm_reach")
-    compiled, vm = Ipopt().nlpsol(p)[1], Ipopt(compiled=False).nlpsol(p)[1]
+    compiled = Ipopt(hessian="exact").nlpsol(p)[1]
+    vm = Ipopt(hessian="exact", compiled=False).nlpsol(p)[1]
     assert compiled.oracle().is_a("External") and not vm.oracle().is_a("External")
     nlp, rng = p.nlp(), np.random.default_rng(3)
     x = rng.uniform(p.lower, p.upper)
@@ -154,7 +155,7 @@ def test_the_hessian_built_in_parts_gives_the_bits_of_one_library():
     from trajopt.codegen import HESSIAN_FLAGS, compile_function
     p = problems.get("single_arm_reach")
     nlp, rng = p.nlp(), np.random.default_rng(4)
-    parts = Ipopt().nlpsol(p)[1].get_function("nlp_hess_l")
+    parts = Ipopt(hessian="exact").nlpsol(p)[1].get_function("nlp_hess_l")
     whole = compile_function(nlp.hessian_parts.assembled(), HESSIAN_FLAGS)
     assert whole.is_a("External")
     for _ in range(3):
@@ -171,7 +172,7 @@ def test_the_modified_hessian_is_the_exact_one_with_absolute_eigenvalues():
     from trajopt import symmetric
     p = problems.get("single_arm_reach")
     nlp, rng = p.nlp(), np.random.default_rng(6)
-    exact = Ipopt().nlpsol(p)[1].get_function("nlp_hess_l")
+    exact = Ipopt(hessian="exact").nlpsol(p)[1].get_function("nlp_hess_l")
     modified = Ipopt(hessian="modified").nlpsol(p)[1].get_function("nlp_hess_l")
     n = nlp.z.numel()
     assert modified.sparsity_out(0) == ca.Sparsity.upper(n)

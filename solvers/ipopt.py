@@ -1,7 +1,8 @@
-"""IPOPT through CasADi on a problem's NLP view, with exact derivatives (model §6).
+"""IPOPT through CasADi on a problem's NLP view, with its exact derivatives (model §6).
 
 Needs a problem with an NLP view (``Problem.nlp()``; every scenario has one): the same CasADi
-expressions that the swarm evaluates, differentiated exactly. Modes: from the problem's default
+expressions that the swarm evaluates, differentiated exactly (the Lagrangian Hessian, by
+default, made positive definite: the ``hessian`` option). Modes: from the problem's default
 guess, from a given x0 (warm start), or multistart from M random points. IPOPT's return status,
 iteration count and time are reported as they are; a failed solve is never dressed up as a
 success.
@@ -16,6 +17,7 @@ import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, fields
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -90,26 +92,26 @@ SUCCEEDED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 class SharedSolvers:
-    """IPOPT's nlpsol Functions by NLP structure and settings, in this process: a new task of a
-    structure solved before (other goals, another start) takes the solver built for it and
-    generates, compiles and loads nothing. The key is :attr:`~problems.problem.NLP.structure`
-    (a digest of the graphs the code is generated from, so as exact as the code itself) with
-    the solver's settings. Solves take turns under :data:`CASADI_LOCK`, so problems can share
-    one nlpsol. The ``size`` last used are kept."""
+    """IPOPT's nlpsol Functions (or what they are built of) by NLP structure and settings, in
+    this process: a new task of a structure solved before (other goals, another start) takes
+    the solver built for it and generates, compiles and loads nothing. The key is
+    :attr:`~problems.problem.NLP.structure` (a digest of the graphs the code is generated from,
+    so as exact as the code itself) with the solver's settings. Solves take turns under
+    :data:`CASADI_LOCK`, so problems can share one nlpsol. The ``size`` last used are kept."""
 
     def __init__(self, size: int = 16) -> None:
         self.size = size
-        self._solvers: OrderedDict[tuple, ca.Function] = OrderedDict()
+        self._solvers: OrderedDict[tuple, Any] = OrderedDict()
         self._lock = threading.Lock()
 
-    def find(self, key: tuple) -> ca.Function | None:
+    def find(self, key: tuple) -> Any:
         """The solver kept for ``key``, or None."""
         with self._lock:
             if key in self._solvers:
                 self._solvers.move_to_end(key)
             return self._solvers.get(key)
 
-    def keep(self, key: tuple, solver: ca.Function) -> ca.Function:
+    def keep(self, key: tuple, solver: Any) -> Any:
         """Keep ``solver`` for ``key`` unless one is kept already, and return the kept one.
         Nothing is held while a solver builds (a sweep prepares under :data:`CASADI_LOCK`,
         which building takes): two threads that need a new key at once both build it (the disk
@@ -124,10 +126,15 @@ class SharedSolvers:
 
 SHARED = SharedSolvers()
 """The process's :class:`SharedSolvers`, which every :class:`Ipopt` uses."""
+COMPILED = SharedSolvers()
+"""The process's f and g with the derivatives IPOPT calls, as compiled (and loaded) for an NLP
+structure, by structure, ``compiled`` and whether the Hessian is among them: an :class:`Ipopt`
+of another ``hessian`` (a Hybrid's exact one beside the default modified one) takes them and
+builds only its nlpsol."""
 
 
 class Ipopt:
-    """IPOPT with exact derivatives, from the default guess, a given x0 or multistart.
+    """IPOPT with the NLP's exact derivatives, from the default guess, a given x0 or multistart.
 
     ``Ipopt(**options).solve(problem, x0=None, seed=None)``.
 
@@ -231,6 +238,30 @@ class Ipopt:
         o = self.options
         needed = [(option, name) for option, name in DERIVATIVES
                   if option != "hess_lag" or o.hessian != "limited-memory"]
+        names = [option for option, _ in needed]
+        shared = (nlp.structure, o.compiled, tuple(names))
+        found = COMPILED.find(shared) if nlp.structure else None
+        if found is None:
+            found = self._functions(nlp, settings, key, needed)
+            if nlp.structure and found[1]:
+                found = COMPILED.keep(shared, found)
+        functions, complete = list(found[0]), found[1]
+        if o.hessian == "modified":
+            with CASADI_LOCK:
+                functions[-1] = ModifiedHessian(f"nlp_hess_modified_{key}", functions[-1])
+        # f and g compiled as well (IPOPT calls them at every trial point): CasADi cannot
+        # differentiate a compiled oracle, and with every derivative given it has no need
+        # to, but for the multipliers of p (lam_p), which no one here reads
+        compiled = dict(zip(names, functions[1:], strict=True))
+        with CASADI_LOCK:
+            return ca.nlpsol(f"ipopt_{key}", "ipopt", functions[0],
+                             {**settings, **compiled, "no_nlp_grad": True,
+                              "calc_lam_p": False}), complete
+
+    def _functions(self, nlp: NLP, settings: dict, key: int, needed: list[tuple[str, str]]
+                   ) -> tuple[list[ca.Function], bool]:
+        """f and g, then the ``needed`` derivatives, compiled (or loaded from the disk cache)
+        as the options say, and whether they all are."""
         with CASADI_LOCK:
             # CasADi's own derivatives (of an NLP without its own) one direction per sweep:
             # four directions through the whole graph made 9 MB of Hessian code, minutes of gcc
@@ -245,20 +276,10 @@ class Ipopt:
                            for option, name in needed]
         names = [option for option, _ in needed]
         parts = nlp.hessian_parts if "hess_lag" in names and "hess_lag" in own else None
-        functions, complete = [oracle, *derivatives], True
-        if o.compiled:
-            functions, complete = _compiled(functions, "hess_lag" in names, parts)
-        if o.hessian == "modified":
-            with CASADI_LOCK:
-                functions[-1] = ModifiedHessian(f"nlp_hess_modified_{key}", functions[-1])
-        # f and g compiled as well (IPOPT calls them at every trial point): CasADi cannot
-        # differentiate a compiled oracle, and with every derivative given it has no need
-        # to, but for the multipliers of p (lam_p), which no one here reads
-        compiled = dict(zip(names, functions[1:], strict=True))
-        with CASADI_LOCK:
-            return ca.nlpsol(f"ipopt_{key}", "ipopt", functions[0],
-                             {**settings, **compiled, "no_nlp_grad": True,
-                              "calc_lam_p": False}), complete
+        functions = [oracle, *derivatives]
+        if not self.options.compiled:
+            return functions, True
+        return _compiled(functions, "hess_lag" in names, parts)
 
     def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:

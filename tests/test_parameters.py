@@ -145,9 +145,31 @@ def test_a_new_task_solves_on_the_shared_nlp_solver_as_on_its_own(monkeypatch):
     assert shared.success and np.abs(shared.x - first.x).max() > 1e-3
 
 
+def test_another_hessian_builds_its_nlpsol_on_the_compiled_functions_of_the_structure(
+        monkeypatch):
+    """The exact Hessian's solver beside the modified one's (the Hybrid's stage beside
+    ``Ipopt()``): the derivatives are compiled (or loaded) once, and the second solver solves
+    as it does with functions of its own."""
+    p = problems.get("single_arm_reach")
+    monkeypatch.setattr(ipopt, "SHARED", ipopt.SharedSolvers())
+    monkeypatch.setattr(ipopt, "COMPILED", ipopt.SharedSolvers())
+    calls, compiled = [], ipopt._compiled
+    monkeypatch.setattr(ipopt, "_compiled", lambda *a: calls.append(a) or compiled(*a))
+    Ipopt(hessian="exact").prepare(p)
+    shared = Ipopt(hessian="modified").solve(p)
+    assert len(calls) == 1
+    monkeypatch.setattr(ipopt, "SHARED", ipopt.SharedSolvers())
+    monkeypatch.setattr(ipopt, "COMPILED", ipopt.SharedSolvers())
+    alone = Ipopt(hessian="modified").solve(p)
+    assert len(calls) == 2
+    assert alone.x.tobytes() == shared.x.tobytes() and alone.nit == shared.nit
+    assert shared.success
+
+
 def test_a_solver_whose_build_fell_back_to_the_vm_is_not_shared(monkeypatch):
     p = problems.get("single_arm_reach")
     monkeypatch.setattr(ipopt, "SHARED", ipopt.SharedSolvers())
+    monkeypatch.setattr(ipopt, "COMPILED", ipopt.SharedSolvers())
     compiled = ipopt._compiled
     monkeypatch.setattr(ipopt, "_compiled", lambda *a: (compiled(*a)[0], False))
     failed = Ipopt().nlpsol(p)[1]

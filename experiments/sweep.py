@@ -303,15 +303,23 @@ def preparations(pending: list[RunSpec]) -> list[tuple[tuple[str, dict, list[dic
         build, specs = needs.setdefault(key, ([spec.scenario, spec.scenario_options, [], False],
                                               []))
         specs.append(spec)
-        settings = spec.solver_options if spec.solver_type == "Ipopt" else \
-            {**solvers.hybrid.POLISH, **spec.solver_options.get("ipopt", {})} \
-            if spec.solver_type == "Hybrid" else None
-        if settings is not None and settings.get("compiled", True):
-            ipopt = {"hessian": settings.get("hessian", solvers.ipopt.DEFAULTS["hessian"])}
+        settings = _ipopt_options(spec)
+        if settings is not None and settings.compiled:
+            ipopt = {"hessian": settings.hessian}
             if ipopt not in build[2]:
                 build[2].append(ipopt)
         build[3] = build[3] or _swarm_uses_jacobian(spec)
     return [(tuple(build), specs) for build, specs in needs.values()]
+
+
+def _ipopt_options(spec: RunSpec) -> solvers.ipopt.IpoptOptions | None:
+    """The options of the run's IPOPT (an Ipopt, or a Hybrid's stage, with their defaults), or
+    None for a run without one."""
+    if spec.solver_type == "Ipopt":
+        return solvers.Ipopt(**spec.solver_options).options
+    if spec.solver_type == "Hybrid":
+        return solvers.Hybrid(ipopt=spec.solver_options.get("ipopt")).ipopt.options
+    return None
 
 
 def _swarm_uses_jacobian(spec: RunSpec) -> bool:

@@ -18,7 +18,8 @@ runs = {
     "IPOPT, exact Hessian": trajopt.Ipopt(hessian="exact").solve(p),  # the paper's baseline
     "Hybrid": trajopt.Hybrid().solve(p, seed=0),              # swarm, then IPOPT
 }
-runs["IPOPT from the swarm"] = trajopt.Ipopt().solve(p, x0=runs["default swarm"].x)
+# the Hybrid's IPOPT stage, on the default swarm's point
+runs["IPOPT from the swarm"] = trajopt.Ipopt(hessian="exact").solve(p, x0=runs["default swarm"].x)
 unit, scale = ("s", 1.0) if p.scenario.objective == "tf" else ("deg²", math.degrees(1) ** 2)
 print(f"{name}: objective in {unit}")
 for label, r in runs.items():

@@ -199,8 +199,8 @@ def test_ipopt_from_the_default_guess_solves_single_arm_reach_in_few_iterations(
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["dual_arm_reactionless", "dual_arm_capture", "dual_arm_reach"])
 def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name):
-    """IPOPT's own convergence test within 100 iterations (the cap is 1000); measured 53, 79
-    and 71 (with the monotone barrier and tol 1e-8: 51, 169 and 301)."""
+    """IPOPT's own convergence test within 100 iterations (the cap is 1000), with the default
+    (modified) Hessian; measured 43, 56 and 44 (the exact Hessian: 51, 72 and 64)."""
     p = problems.get(name)
     r = Ipopt(max_iterations=1000).solve(p)
     assert r.status == "Solve_Succeeded" and r.nit <= 100
@@ -211,9 +211,11 @@ def test_ipopt_from_the_default_guess_converges_on_the_dual_arm_scenarios(name):
 def test_multistart_reports_every_start_of_dual_arm_reach():
     """Every start's IPOPT status and iterations are reported, and every start (the default
     guess, then two random starts near it) ends on IPOPT's own convergence test within 100
-    iterations (the cap is 1000); measured 71, 56 and 54."""
+    iterations (the cap is 1000), with the exact Hessian of results/paper's multistart;
+    measured 64, 47 and 38 (the modified Hessian: 44, 129 and 103, in the task's valley of
+    optima)."""
     p = problems.get("dual_arm_reach")
-    r = Ipopt(multistart=3, max_iterations=1000).solve(p, seed=0)
+    r = Ipopt(hessian="exact", multistart=3, max_iterations=1000).solve(p, seed=0)
     assert len(r.info["starts"]) == 3
     for start in r.info["starts"]:
         assert start["status"] == "Solve_Succeeded" and 0 < start["iterations"] <= 100

@@ -21,7 +21,8 @@ POLISH = {"hessian": "exact"}
 """The IPOPT stage's defaults where they differ from :class:`Ipopt`'s: the exact Hessian with
 IPOPT's inertia correction. The swarm's points on ``dual_arm_reach`` lie in its valley of optima
 (Φ_int ≈ 0), along which the modified Hessian's steps run on and off the task rows: twice the
-iterations there, where on the other bundled tasks the two are about even."""
+iterations there, where on the other bundled tasks the modified one takes fewer
+(docs/solvers.md)."""
 
 
 class Hybrid:

@@ -24,6 +24,7 @@ import numpy as np
 
 from problems.derivatives import HessianParts
 from problems.problem import NLP, Problem
+from solvers import parallel_hessian
 from solvers.feasibility import best_index, violation
 from solvers.modified_hessian import ModifiedHessian
 from solvers.result import Result, judge
@@ -370,7 +371,7 @@ def _compiled(functions: list[ca.Function], hessian: bool,
          ([*functions[:-1], parts.lifted], DERIVATIVE_FLAGS), ([parts.along], DERIVATIVE_FLAGS)])
     first, (along,) = built[k], built[k + 1]
     with CASADI_LOCK:
-        hess = parts.assembled(first[-1], along, [c for (c,) in built[:k]])
+        hess = parallel_hessian.assembled(parts, first[-1], along, [c for (c,) in built[:k]])
     return [*first[:-1], hess], complete(built)
 
 

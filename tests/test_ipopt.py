@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import problems
-from solvers import ConstrainedPSO, Hybrid, Ipopt
+from solvers import ConstrainedPSO, Hybrid, Ipopt, parallel_hessian
 
 OPTIMUM = Path(__file__).resolve().parents[1] / "results" / "planar_reach_optimum.json"
 
@@ -134,7 +134,8 @@ def test_compiled_derivatives_match_the_virtual_machine():
     for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
         fast, slow = compiled.get_function(name), vm.get_function(name)
         if name == "nlp_hess_l":
-            parts = _called(fast)
+            parallel = parallel_hessian.behind(fast)
+            parts = _called(fast if parallel is None else parallel.sequential)
             assert len(parts) == 2 + len(nlp.hessian_parts.curvatures) == 4
             assert all(f.is_a("External") for f in parts)
         else:
@@ -162,6 +163,31 @@ def test_the_hessian_built_in_parts_gives_the_bits_of_one_library():
         z = _random_point(nlp, rng)
         args = [z, nlp.p_value, rng.uniform(0.5, 2), rng.normal(size=nlp.g.numel())]
         np.testing.assert_array_equal(np.array(parts(*args)), np.array(whole(*args)))
+
+
+def test_the_parallel_hessian_gives_the_bits_of_its_parts_summed_on_one_thread(monkeypatch):
+    """With two processors IPOPT's Hessian runs its parts on two threads: the same bits as
+    their sum on one (a zero's sign aside), at random points and multipliers, also when four
+    threads call it at once; with one processor it is that sum."""
+    from tests.test_threads import hammer
+    p = problems.get("dual_arm_reach")
+    nlp, rng = p.nlp(), np.random.default_rng(9)
+    hess = Ipopt(hessian="exact").nlpsol(p)[1].get_function("nlp_hess_l")
+    parallel = parallel_hessian.behind(hess)
+    assert parallel is not None, "two processors, and the parts are compiled"
+    points = [[_random_point(nlp, rng), nlp.p_value, rng.uniform(0.5, 2),
+               rng.normal(size=nlp.g.numel())] for _ in range(4)]
+    alone = [np.array(parallel.sequential(*args)) for args in points]
+    for args, want in zip(points, alone, strict=True):
+        assert np.count_nonzero(want) > 0.5 * want.size
+        np.testing.assert_array_equal(np.array(hess(*args)), want)
+    got = hammer(lambda i: (i % 4, np.array(hess(*points[i % 4]))), n_threads=4, calls=5)
+    for k, h in (r for per_thread in got for r in per_thread):
+        np.testing.assert_array_equal(h, alone[k])
+    monkeypatch.setattr(parallel_hessian.os, "cpu_count", lambda: 1)
+    one = parallel_hessian.assembled(nlp.hessian_parts, *parallel.compiled)
+    assert parallel_hessian.behind(one) is None
+    np.testing.assert_array_equal(np.array(one(*points[0])), alone[0])
 
 
 def test_the_modified_hessian_is_the_exact_one_with_absolute_eigenvalues():

@@ -136,10 +136,17 @@ _ALIVE: list[ParallelHessian] = []
 lives, and an nlpsol may outlive the cache entry that made it. One per structure compiled."""
 
 
-def _dense_index(sparsity: ca.Sparsity, n: int) -> np.ndarray:
-    """Positions, in a row-major n × n array, of a sparsity's nonzeros (in their order)."""
-    rows, cols = sparsity.get_triplet()
-    return np.asarray(rows, dtype=np.intp) * n + np.asarray(cols, dtype=np.intp)
+def _scatter(part: ca.Sparsity, out: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
+    """Which of ``part``'s nonzeros are ``out``'s (a mask, in their order), and where in
+    ``out``'s nonzeros they go."""
+    def positions(sparsity: ca.Sparsity) -> np.ndarray:
+        rows, cols = sparsity.get_triplet()
+        return np.asarray(rows, dtype=np.intp) * out.size2() + np.asarray(cols, dtype=np.intp)
+
+    where = np.full(out.size1() * out.size2(), -1, dtype=np.intp)
+    where[positions(out)] = np.arange(out.nnz())
+    at = where[positions(part)]
+    return at >= 0, at[at >= 0]
 
 
 class ParallelHessian(ca.Callback):
@@ -158,11 +165,11 @@ class ParallelHessian(ca.Callback):
         self._lifted = CompiledCall(lifted)
         self._along = CompiledCall(along)
         self._curvatures = [CompiledCall(c) for c in curvatures]
-        n = self.n
-        self._along_at = _dense_index(along.sparsity_out(0), n)
-        self._curvatures_at = [_dense_index(c.sparsity_out(0), n) for c in curvatures]
-        self._out_at = _dense_index(self.sequential.sparsity_out(0), n)
-        self._curvature = np.zeros((n, n))
+        out = self.sequential.sparsity_out(0)
+        self._along_at = _scatter(along.sparsity_out(0), out)
+        self._curvatures_at = [_scatter(c.sparsity_out(0), out) for c in curvatures]
+        self._curvature = np.zeros(out.nnz())
+        self._inputs = [np.zeros(self.sequential.nnz_in(i)) for i in range(4)]
         self._lock = threading.Lock()  # the work arrays serve one call at a time
         self.construct(f"nlp_hess_l_parallel_{len(_ALIVE)}", {})
         _ALIVE.append(self)
@@ -207,33 +214,37 @@ class ParallelHessian(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return self.sequential.sparsity_out(i)
 
-    def eval(self, args: list) -> list:
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg: tuple, res: tuple) -> int:
+        """Writes ∇²L's nonzeros into ``res[0]`` from the nonzeros of (x, p, lam_f, lam_g) in
+        ``arg``: CasADi's buffers, read and written in place (a missing input is zero)."""
         with self._lock:
-            return self._evaluated(*(np.ascontiguousarray(
-                np.asarray(a, dtype=float).ravel(order="F")) for a in args))
+            inputs = [np.frombuffer(a, dtype=np.float64) if a is not None and len(a) else zero
+                      for a, zero in zip(arg, self._inputs, strict=True)]
+            if res[0] is not None and len(res[0]):
+                self._evaluated(*inputs, np.frombuffer(res[0], dtype=np.float64))
+        return 0
 
     def _evaluated(self, z: np.ndarray, p: np.ndarray, lam_f: np.ndarray,
-                   lam_g: np.ndarray) -> list:
+                   lam_g: np.ndarray, out: np.ndarray) -> None:
         lifted = self._lifted([z, p])
         values = lifted[:self.n_lifted]
-        n = self.n
-        along = np.zeros(n * n)
         curvature = self._curvature
 
-        def curvatures() -> None:  # as assembled: 0, then + each kernel's, in their order
+        def curvatures() -> None:  # as assembled sums them: 0, + each kernel's in turn
             curvature.fill(0.0)
-            flat = curvature.reshape(-1)
-            for call, at in zip(self._curvatures, self._curvatures_at, strict=True):
-                term = np.zeros(n * n)
-                term[at] = call([z, p, *values, lam_f, lam_g])[0]
-                flat += term
+            for call, (keep, at) in zip(self._curvatures, self._curvatures_at, strict=True):
+                curvature[at] += call([z, p, *values, lam_f, lam_g])[0][keep]
 
         def tangent() -> None:
-            along[self._along_at] = self._along([z, p, *lifted, lam_f, lam_g])[0]
+            keep, at = self._along_at
+            out.fill(0.0)
+            out[at] = self._along([z, p, *lifted, lam_f, lam_g])[0][keep]
 
         WORKER.beside(curvatures, tangent)
-        hess = along + curvature.reshape(-1)
-        return [ca.DM(self.sparsity_out(0), hess[self._out_at])]
+        out += curvature
 
 
 def assembled(parts: HessianParts, lifted: ca.Function, along: ca.Function,

@@ -111,7 +111,8 @@ class ExecutionOptions:
     """How the problem is computed.
 
     Attributes:
-        threads: threads of batched evaluation (default: the number of CPUs).
+        threads: threads of batched evaluation, and of an IPOPT solve's Hessian (two
+            from 2) (default: the number of CPUs).
         compiled: evaluate through generated C code (True) or CasADi's virtual machine.
     """
 

@@ -49,6 +49,9 @@ class NLP:
     """Builds (:attr:`derivatives`, :attr:`hessian_parts`) when first asked for (the costly
     part of a scenario's NLP, which a solver shared by its :attr:`structure` never needs);
     None or returning None: CasADi's derivatives."""
+    threads: int | None = None
+    """Threads a solve may use (the problem's ``threads``; None: the machine's CPUs): IPOPT's
+    Hessian runs its parts on two where it may (:mod:`solvers.parallel_hessian`)."""
 
     def _derived(self) -> tuple[dict[str, ca.Function], HessianParts] | None:
         with CASADI_LOCK:  # CasADi graphs, built under its lock as every other, once

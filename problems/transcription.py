@@ -468,7 +468,7 @@ class BezierShooting:
         for graph in graphs:
             digest.update(graph.serialize().encode())
         return NLP(z, f, g, lbz, ubz, n_var, p, self.parameters.values, digest.hexdigest(),
-                   derive)
+                   derive, self.options.threads)
 
     @staticmethod
     def _lifted_at(at: tuple[ca.MX, ca.MX, ca.MX], x: ca.MX, tf: ca.MX, p: ca.MX,

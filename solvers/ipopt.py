@@ -327,7 +327,7 @@ class Ipopt:
         t = time.perf_counter()
         # solves take turns: IPOPT's MUMPS segfaults when two threads solve at once, and
         # stats() reads the last call's memory
-        with CASADI_LOCK:
+        with CASADI_LOCK, parallel_hessian.threads(nlp.threads):
             sol = solver(x0=z0, p=nlp.p_value, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
             stats = solver.stats()
         trace = stats.get("iterations", {})

@@ -12,10 +12,11 @@ ctypes (which lets go of the GIL) on work arrays of its own, and the parts are s
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import casadi as ca
 import numpy as np
@@ -73,9 +74,11 @@ class CompiledCall:
 class Worker:
     """One persistent daemon thread that runs a job while the caller runs another
     (:meth:`beside`), started by the first. Calls from several threads take turns; a forked
-    child starts a thread of its own."""
+    child starts a thread of its own. With ``enabled`` False (:func:`threads`) the caller
+    runs both."""
 
     def __init__(self) -> None:
+        self.enabled = (os.cpu_count() or 1) >= 2
         self._forked()
         os.register_at_fork(after_in_child=self._forked)
 
@@ -106,6 +109,10 @@ class Worker:
         """``job()`` on the worker while ``here()`` runs on this thread; returns when both
         have (an interrupt too waits for the job, which writes into its caller's arrays),
         raising ``here()``'s error, else ``job()``'s."""
+        if not self.enabled:
+            here()
+            job()
+            return
         with self._turn:
             if not self._started:
                 self._start()
@@ -130,6 +137,19 @@ class Worker:
 
 WORKER = Worker()
 """The worker thread that every parallel Hessian of the process shares."""
+
+
+@contextlib.contextmanager
+def threads(n: int | None) -> Iterator[None]:
+    """Within it, the Hessians run their parts on two threads only if ``n`` (None: the
+    machine's CPUs) is 2 or more: a solve within its problem's ``threads`` (IPOPT's solves take
+    turns, so one solve's setting is not another's)."""
+    enabled = WORKER.enabled
+    WORKER.enabled = ((os.cpu_count() or 1) if n is None else n) >= 2
+    try:
+        yield
+    finally:
+        WORKER.enabled = enabled
 
 _ALIVE: list[ParallelHessian] = []
 """Every ParallelHessian made: CasADi calls a Python Callback only while the Python object
@@ -249,10 +269,9 @@ class ParallelHessian(ca.Callback):
 
 def assembled(parts: HessianParts, lifted: ca.Function, along: ca.Function,
               curvatures: list[ca.Function]) -> ca.Function:
-    """The Hessian of the compiled parts: a :class:`ParallelHessian` where the machine has two
-    processors for this process and the parts fit it, else ``parts.assembled`` of them."""
-    if (os.cpu_count() or 1) >= 2 and ParallelHessian.fits(parts, lifted, along,
-                                                                  curvatures):
+    """The Hessian of the compiled parts: a :class:`ParallelHessian` where the parts fit it,
+    else ``parts.assembled`` of them."""
+    if ParallelHessian.fits(parts, lifted, along, curvatures):
         return ParallelHessian(parts, lifted, along, curvatures)
     return parts.assembled(lifted, along, curvatures)
 

@@ -166,28 +166,47 @@ def test_the_hessian_built_in_parts_gives_the_bits_of_one_library():
 
 
 def test_the_parallel_hessian_gives_the_bits_of_its_parts_summed_on_one_thread(monkeypatch):
-    """With two processors IPOPT's Hessian runs its parts on two threads: the same bits as
-    their sum on one (a zero's sign aside), at random points and multipliers, also when four
-    threads call it at once; with one processor it is that sum."""
+    """IPOPT's Hessian runs its curvatures on the worker thread, beside Tᵀ∇²L̃T: the same bits
+    as the parts' sum on one thread (a zero's sign aside), at random points and multipliers,
+    also when four threads call it at once; within ``threads(1)`` (a problem's ``threads=1``)
+    the caller computes both, to the same bits."""
+    import threading
+
     from tests.test_threads import hammer
     p = problems.get("dual_arm_reach")
     nlp, rng = p.nlp(), np.random.default_rng(9)
     hess = Ipopt(hessian="exact").nlpsol(p)[1].get_function("nlp_hess_l")
     parallel = parallel_hessian.behind(hess)
-    assert parallel is not None, "two processors, and the parts are compiled"
+    assert parallel is not None, "the parts are compiled"
+    ran_on: set[str] = set()
+
+    def spied(call):
+        def run(inputs):
+            ran_on.add(threading.current_thread().name)
+            return call(inputs)
+        return run
+
+    monkeypatch.setattr(parallel, "_curvatures", [spied(c) for c in parallel._curvatures])
     points = [[_random_point(nlp, rng), nlp.p_value, rng.uniform(0.5, 2),
                rng.normal(size=nlp.g.numel())] for _ in range(4)]
     alone = [np.array(parallel.sequential(*args)) for args in points]
-    for args, want in zip(points, alone, strict=True):
-        assert np.count_nonzero(want) > 0.5 * want.size
-        np.testing.assert_array_equal(np.array(hess(*args)), want)
-    got = hammer(lambda i: (i % 4, np.array(hess(*points[i % 4]))), n_threads=4, calls=5)
+    with parallel_hessian.threads(2):
+        for args, want in zip(points, alone, strict=True):
+            assert np.count_nonzero(want) > 0.5 * want.size
+            np.testing.assert_array_equal(np.array(hess(*args)), want)
+        got = hammer(lambda i: (i % 4, np.array(hess(*points[i % 4]))), n_threads=4, calls=5)
     for k, h in (r for per_thread in got for r in per_thread):
         np.testing.assert_array_equal(h, alone[k])
-    monkeypatch.setattr(parallel_hessian.os, "cpu_count", lambda: 1)
-    one = parallel_hessian.assembled(nlp.hessian_parts, *parallel.compiled)
-    assert parallel_hessian.behind(one) is None
-    np.testing.assert_array_equal(np.array(one(*points[0])), alone[0])
+    assert ran_on == {"trajopt-hessian"}
+    ran_on.clear()
+    with parallel_hessian.threads(1):
+        np.testing.assert_array_equal(np.array(hess(*points[0])), alone[0])
+    assert ran_on == {threading.current_thread().name}
+    ran_on.clear()
+    one = problems.get("dual_arm_reach", threads=1)  # its NLP shares the compiled Hessian
+    np.testing.assert_array_equal(Ipopt(hessian="exact").solve(one).x,
+                                  Ipopt(hessian="exact").solve(p).x)
+    assert ran_on == {threading.current_thread().name, "trajopt-hessian"}
 
 
 def test_the_modified_hessian_is_the_exact_one_with_absolute_eigenvalues():

@@ -7,7 +7,7 @@ machine's other one idles (IPOPT and its derivatives are single-threaded). Here 
 run on a worker thread while the caller runs Tᵀ∇²L̃T, each compiled Function called through
 ctypes (which lets go of the GIL) on work arrays of its own, and the parts are summed as
 :meth:`~problems.derivatives.HessianParts.assembled` sums them: the same numbers, to the bit
-(a zero may lose its sign).
+(a zero may lose its sign). Within a solve the problem's ``threads`` bound it (:func:`threads`).
 """
 
 from __future__ import annotations
@@ -180,7 +180,6 @@ class ParallelHessian(ca.Callback):
         ca.Callback.__init__(self)
         self.sequential = parts.assembled(lifted, along, curvatures)
         self.compiled = (lifted, along, list(curvatures))
-        self.n = self.sequential.size1_in(0)
         self.n_lifted = parts.n_lifted
         self._lifted = CompiledCall(lifted)
         self._along = CompiledCall(along)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from solvers.hessian_callback import HessianCallback
 from trajopt import symmetric
 
 FLOOR = 1e-8
@@ -22,44 +23,18 @@ FLOOR = 1e-8
 along a valley of optima (dual_arm_reach, where Φ_int ≈ 0 on a manifold of arm motions)."""
 
 
-_ALIVE: list[ModifiedHessian] = []
-"""Every ModifiedHessian made: CasADi calls a Python Callback only while the Python object
-lives, and the nlpsol that calls it (or a Function taken from it with ``get_function``) may
-outlive the solver object that made it. One small object per NLP solver built."""
-
-
-class ModifiedHessian(ca.Callback):
+class ModifiedHessian(HessianCallback):
     """``hessian`` ((x, p, σ, λ) → the upper triangle of ∇²L, as IPOPT's ``hess_lag``)
     modified by :func:`trajopt.symmetric.absolute`; its output is dense (the modification
-    fills in any structural zero). Lives as long as the process (:data:`_ALIVE`)."""
+    fills in any structural zero)."""
 
     def __init__(self, name: str, hessian: ca.Function, floor: float = FLOOR) -> None:
-        ca.Callback.__init__(self)
         self.hessian, self.floor = hessian, floor
         self.n = hessian.size1_out(0)
         if not hessian.sparsity_out(0).is_triu():
             raise ValueError(f"{hessian.name()} must return an upper triangle")
         self.upper = ca.Sparsity.upper(self.n)
-        self.construct(name, {})
-        _ALIVE.append(self)
-
-    def get_n_in(self) -> int:
-        return self.hessian.n_in()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return self.hessian.name_in(i)
-
-    def get_name_out(self, i: int) -> str:
-        return self.hessian.name_out(i)
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return self.hessian.sparsity_in(i)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return self.upper
+        HessianCallback.__init__(self, name, hessian, self.upper)
 
     def eval(self, args: list) -> list:
         upper = np.array(ca.densify(self.hessian.call(args)[0]))

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from problems.derivatives import HessianParts
+from solvers.hessian_callback import HessianCallback, made
 from trajopt.codegen import library_of
 
 
@@ -151,11 +152,6 @@ def threads(n: int | None) -> Iterator[None]:
     finally:
         WORKER.enabled = enabled
 
-_ALIVE: list[ParallelHessian] = []
-"""Every ParallelHessian made: CasADi calls a Python Callback only while the Python object
-lives, and an nlpsol may outlive the cache entry that made it. One per structure compiled."""
-
-
 def _scatter(part: ca.Sparsity, out: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
     """Which of ``part``'s nonzeros are ``out``'s (a mask, in their order), and where in
     ``out``'s nonzeros they go."""
@@ -169,15 +165,14 @@ def _scatter(part: ca.Sparsity, out: ca.Sparsity) -> tuple[np.ndarray, np.ndarra
     return at >= 0, at[at >= 0]
 
 
-class ParallelHessian(ca.Callback):
+class ParallelHessian(HessianCallback):
     """``nlp_hess_l`` (x, p, lam_f, lam_g) → triu ∇²L of the compiled ``lifted``, ``along``
     and ``curvatures`` of ``parts``: Tᵀ∇²L̃T on the calling thread, the curvatures on
     :data:`WORKER`'s, summed as ``sequential`` (their :meth:`HessianParts.assembled`) sums
-    them. Lives as long as the process (:data:`_ALIVE`)."""
+    them."""
 
     def __init__(self, parts: HessianParts, lifted: ca.Function, along: ca.Function,
                  curvatures: list[ca.Function]) -> None:
-        ca.Callback.__init__(self)
         self.sequential = parts.assembled(lifted, along, curvatures)
         self.compiled = (lifted, along, list(curvatures))
         self.n_lifted = parts.n_lifted
@@ -190,8 +185,8 @@ class ParallelHessian(ca.Callback):
         self._curvature = np.zeros(out.nnz())
         self._inputs = [np.zeros(self.sequential.nnz_in(i)) for i in range(4)]
         self._lock = threading.Lock()  # the work arrays serve one call at a time
-        self.construct(f"nlp_hess_l_parallel_{len(_ALIVE)}", {})
-        _ALIVE.append(self)
+        HessianCallback.__init__(self, f"nlp_hess_l_parallel_{len(made())}", self.sequential,
+                                 out)
 
     @staticmethod
     def fits(parts: HessianParts, lifted: ca.Function, along: ca.Function,
@@ -214,24 +209,6 @@ class ParallelHessian(ca.Callback):
                                                               fn.n_in() - 1)):
                 return False
         return True
-
-    def get_n_in(self) -> int:
-        return self.sequential.n_in()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return self.sequential.name_in(i)
-
-    def get_name_out(self, i: int) -> str:
-        return self.sequential.name_out(i)
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return self.sequential.sparsity_in(i)
-
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return self.sequential.sparsity_out(i)
 
     def has_eval_buffer(self) -> bool:
         return True
@@ -278,4 +255,5 @@ def assembled(parts: HessianParts, lifted: ca.Function, along: ca.Function,
 def behind(fn: ca.Function) -> ParallelHessian | None:
     """The :class:`ParallelHessian` that ``fn`` calls (an nlpsol's ``get_function("nlp_hess_l")``),
     or None if it is another Function."""
-    return next((h for h in _ALIVE if h.name() == fn.name()), None)
+    return next((h for h in made() if isinstance(h, ParallelHessian)
+                 and h.name() == fn.name()), None)

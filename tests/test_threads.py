@@ -98,6 +98,39 @@ def test_one_ipopt_object_on_four_threads_gives_the_serial_results():
         assert (r.status, r.nit, r.nfev) == (alone[k].status, alone[k].nit, alone[k].nfev)
 
 
+def _hessian_in_child(queue, hess, args) -> None:
+    queue.put(np.array(hess(*args)))
+
+
+def test_a_forked_child_computes_the_parallel_hessian_on_a_worker_of_its_own():
+    """Forked while the parent's Hessian worker is taken (its lock held, as by a thread in
+    the middle of a Hessian), a child starts a worker of its own and gives the parent's bits."""
+    import multiprocessing
+
+    from solvers import parallel_hessian
+    p = problems.get("single_arm_reach")
+    nlp, rng = p.nlp(), np.random.default_rng(10)
+    hess = Ipopt(hessian="exact").nlpsol(p)[1].get_function("nlp_hess_l")
+    assert parallel_hessian.behind(hess) is not None
+    args = [nlp.lbz + 0.4 * (nlp.ubz - nlp.lbz), nlp.p_value, 1.0,
+            rng.normal(size=nlp.g.numel())]
+    with parallel_hessian.threads(2):
+        want = np.array(hess(*args))  # the parent's worker runs now
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    with parallel_hessian.WORKER._turn:
+        child = context.Process(target=_hessian_in_child, args=(queue, hess, args),
+                                daemon=True)
+        child.start()
+    try:
+        got = queue.get(timeout=120)
+        child.join(timeout=60)
+    finally:
+        child.kill()
+    assert child.exitcode == 0
+    np.testing.assert_array_equal(got, want)
+
+
 def test_ipopt_prepares_its_libraries_side_by_side_under_casadis_lock(monkeypatch):
     """A sweep prepares IPOPT while it holds CasADi's lock (experiments.runs.prepare): the
     derivative libraries that build side by side must not wait for it in another thread."""

@@ -152,6 +152,7 @@ def threads(n: int | None) -> Iterator[None]:
     finally:
         WORKER.enabled = enabled
 
+
 def _scatter(part: ca.Sparsity, out: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
     """Which of ``part``'s nonzeros are ``out``'s (a mask, in their order), and where in
     ``out``'s nonzeros they go."""

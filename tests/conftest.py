@@ -6,6 +6,8 @@ import trajopt  # noqa: F401 (first: it fixes the BLAS kernels before numpy load
 
 # isort: split
 import functools
+import multiprocessing
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -66,6 +68,26 @@ def large_motion(name: str, rng: np.random.Generator, degree: int = 7,
     thf = np.clip(th0 + np.deg2rad(swing), r.lower + 0.05, r.upper - 0.05)
     x = bz.straight_line(thf) + np.deg2rad(rng.normal(0.0, 10.0, bz.n_var))
     return bz.control_points(np.clip(x, bz.lower_bounds, bz.upper_bounds))
+
+
+def _put(queue, call: Callable[[], object]) -> None:
+    queue.put(call())
+
+
+def in_forked_child(call: Callable[[], object], timeout: float = 120.0) -> object:
+    """``call()``'s value, computed in a child forked now (which inherits ``call`` unpickled),
+    failing if the child does not answer within ``timeout`` s or ends with an error."""
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    child = context.Process(target=_put, args=(queue, call), daemon=True)
+    child.start()
+    try:
+        got = queue.get(timeout=timeout)
+        child.join(timeout=60)
+    finally:
+        child.kill()
+    assert child.exitcode == 0
+    return got
 
 
 @pytest.fixture

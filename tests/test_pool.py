@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import subprocess
 import threading
@@ -11,6 +10,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import in_forked_child
 
 from trajopt import pool
 from trajopt.batch import BatchedFunction
@@ -40,24 +40,10 @@ def test_pooled_batches_equal_one_thread(threads, m, rng):
         np.testing.assert_array_equal(got, want)
 
 
-def _child(queue) -> None:
-    X = np.arange(30.0).reshape(10, 3) / 7
-    queue.put(BatchedFunction(kernel(), 2)(X)[1])
-
-
 def test_a_forked_child_starts_its_own_workers():
     X = np.arange(30.0).reshape(10, 3) / 7
     want = BatchedFunction(kernel(), 2)(X)[1]  # the parent's workers exist now
-    context = multiprocessing.get_context("fork")
-    queue = context.Queue()
-    child = context.Process(target=_child, args=(queue,), daemon=True)
-    child.start()
-    try:
-        got = queue.get(timeout=60)
-        child.join(timeout=60)
-    finally:
-        child.kill()
-    assert child.exitcode == 0
+    got = in_forked_child(lambda: BatchedFunction(kernel(), 2)(X)[1], timeout=60)
     np.testing.assert_array_equal(got, want)
 
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from conftest import in_forked_child
 
 import problems
 from solvers import ConstrainedPSO, Ipopt
@@ -98,15 +99,9 @@ def test_one_ipopt_object_on_four_threads_gives_the_serial_results():
         assert (r.status, r.nit, r.nfev) == (alone[k].status, alone[k].nit, alone[k].nfev)
 
 
-def _hessian_in_child(queue, hess, args) -> None:
-    queue.put(np.array(hess(*args)))
-
-
 def test_a_forked_child_computes_the_parallel_hessian_on_a_worker_of_its_own():
     """Forked while the parent's Hessian worker is taken (its lock held, as by a thread in
     the middle of a Hessian), a child starts a worker of its own and gives the parent's bits."""
-    import multiprocessing
-
     from solvers import parallel_hessian
     p = problems.get("single_arm_reach")
     nlp, rng = p.nlp(), np.random.default_rng(10)
@@ -116,18 +111,8 @@ def test_a_forked_child_computes_the_parallel_hessian_on_a_worker_of_its_own():
             rng.normal(size=nlp.g.numel())]
     with parallel_hessian.threads(2):
         want = np.array(hess(*args))  # the parent's worker runs now
-    context = multiprocessing.get_context("fork")
-    queue = context.Queue()
     with parallel_hessian.WORKER._turn:
-        child = context.Process(target=_hessian_in_child, args=(queue, hess, args),
-                                daemon=True)
-        child.start()
-    try:
-        got = queue.get(timeout=120)
-        child.join(timeout=60)
-    finally:
-        child.kill()
-    assert child.exitcode == 0
+        got = in_forked_child(lambda: np.array(hess(*args)))
     np.testing.assert_array_equal(got, want)
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from solvers.hessian_callback import HessianCallback
+from solvers.nlp_callback import NLPCallback
 from trajopt import symmetric
 
 FLOOR = 1e-8
@@ -23,7 +23,7 @@ FLOOR = 1e-8
 along a valley of optima (dual_arm_reach, where Φ_int ≈ 0 on a manifold of arm motions)."""
 
 
-class ModifiedHessian(HessianCallback):
+class ModifiedHessian(NLPCallback):
     """``hessian`` ((x, p, σ, λ) → the upper triangle of ∇²L, as IPOPT's ``hess_lag``)
     modified by :func:`trajopt.symmetric.absolute`; its output is dense (the modification
     fills in any structural zero)."""
@@ -34,7 +34,7 @@ class ModifiedHessian(HessianCallback):
         if not hessian.sparsity_out(0).is_triu():
             raise ValueError(f"{hessian.name()} must return an upper triangle")
         self.upper = ca.Sparsity.upper(self.n)
-        HessianCallback.__init__(self, name, hessian, self.upper)
+        NLPCallback.__init__(self, name, hessian, [self.upper])
 
     def eval(self, args: list) -> list:
         upper = np.array(ca.densify(self.hessian.call(args)[0]))

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from problems.derivatives import HessianParts
-from solvers.hessian_callback import HessianCallback, made
+from solvers.nlp_callback import NLPCallback, made
 from trajopt.codegen import library_of
 
 
@@ -166,7 +166,7 @@ def _scatter(part: ca.Sparsity, out: ca.Sparsity) -> tuple[np.ndarray, np.ndarra
     return at >= 0, at[at >= 0]
 
 
-class ParallelHessian(HessianCallback):
+class ParallelHessian(NLPCallback):
     """``nlp_hess_l`` (x, p, lam_f, lam_g) → triu ∇²L of the compiled ``lifted``, ``along``
     and ``curvatures`` of ``parts``: Tᵀ∇²L̃T on the calling thread, the curvatures on
     :data:`WORKER`'s, summed as ``sequential`` (their :meth:`HessianParts.assembled`) sums
@@ -186,8 +186,8 @@ class ParallelHessian(HessianCallback):
         self._curvature = np.zeros(out.nnz())
         self._inputs = [np.zeros(self.sequential.nnz_in(i)) for i in range(4)]
         self._lock = threading.Lock()  # the work arrays serve one call at a time
-        HessianCallback.__init__(self, f"nlp_hess_l_parallel_{len(made())}", self.sequential,
-                                 out)
+        NLPCallback.__init__(self, f"nlp_hess_l_parallel_{len(made())}", self.sequential,
+                             [out])
 
     @staticmethod
     def fits(parts: HessianParts, lifted: ca.Function, along: ca.Function,

@@ -51,7 +51,7 @@ class NLP:
     None or returning None: CasADi's derivatives."""
     threads: int | None = None
     """Threads a solve may use (the problem's ``threads``; None: the machine's CPUs): IPOPT's
-    Hessian runs its parts on two where it may (:mod:`solvers.parallel_hessian`)."""
+    derivatives run their parts on two where they may (:mod:`solvers.parallel_derivatives`)."""
 
     def _derived(self) -> tuple[dict[str, ca.Function], HessianParts] | None:
         with CASADI_LOCK:  # CasADi graphs, built under its lock as every other, once

@@ -24,7 +24,7 @@ import numpy as np
 
 from problems.derivatives import HessianParts
 from problems.problem import NLP, Problem
-from solvers import parallel_hessian
+from solvers import parallel_derivatives
 from solvers.feasibility import best_index, violation
 from solvers.modified_hessian import ModifiedHessian
 from solvers.result import Result, judge
@@ -327,7 +327,7 @@ class Ipopt:
         t = time.perf_counter()
         # solves take turns: IPOPT's MUMPS segfaults when two threads solve at once, and
         # stats() reads the last call's memory
-        with CASADI_LOCK, parallel_hessian.threads(nlp.threads):
+        with CASADI_LOCK, parallel_derivatives.threads(nlp.threads):
             sol = solver(x0=z0, p=nlp.p_value, lbx=nlp.lbz, ubx=nlp.ubz, lbg=-np.inf, ubg=0.0)
             stats = solver.stats()
         trace = stats.get("iterations", {})
@@ -371,8 +371,9 @@ def _compiled(functions: list[ca.Function], hessian: bool,
          ([*functions[:-1], parts.lifted], DERIVATIVE_FLAGS), ([parts.along], DERIVATIVE_FLAGS)])
     first, (along,) = built[k], built[k + 1]
     with CASADI_LOCK:
-        hess = parallel_hessian.assembled(parts, first[-1], along, [c for (c,) in built[:k]])
-    return [*first[:-1], hess], complete(built)
+        derived = parallel_derivatives.derivatives(parts, first[1], first[2], first[-1], along,
+                                                   [c for (c,) in built[:k]])
+    return [first[0], *derived], complete(built)
 
 
 def check_ipopt_options(options: dict) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import threading
 from pathlib import Path
 
 import casadi as ca
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 import problems
-from solvers import ConstrainedPSO, Hybrid, Ipopt, parallel_hessian
+from solvers import ConstrainedPSO, Hybrid, Ipopt, parallel_derivatives
 
 OPTIMUM = Path(__file__).resolve().parents[1] / "results" / "planar_reach_optimum.json"
 
@@ -119,8 +120,8 @@ def _called(fn: ca.Function) -> list[ca.Function]:
 
 def test_compiled_derivatives_match_the_virtual_machine():
     """f and g, and the gradient, constraint Jacobian and Lagrangian Hessian that IPOPT calls,
-    compiled (the Hessian as the sum of its compiled parts), against the same Functions on
-    CasADi's VM."""
+    compiled (the gradient and Jacobian read from the iterate's, the Hessian as the sum of its
+    compiled parts), against the same Functions on CasADi's VM."""
     p = problems.get("single_arm_reach")
     compiled = Ipopt(hessian="exact").nlpsol(p)[1]
     vm = Ipopt(hessian="exact", compiled=False).nlpsol(p)[1]
@@ -133,13 +134,13 @@ def test_compiled_derivatives_match_the_virtual_machine():
         np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-14)
     for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
         fast, slow = compiled.get_function(name), vm.get_function(name)
+        parallel = parallel_derivatives.behind(fast)
         if name == "nlp_hess_l":
-            parallel = parallel_hessian.behind(fast)
             parts = _called(fast if parallel is None else parallel.sequential)
             assert len(parts) == 2 + len(nlp.hessian_parts.curvatures) == 4
             assert all(f.is_a("External") for f in parts)
         else:
-            assert fast.is_a("External")
+            assert (fast if parallel is None else parallel.compiled).is_a("External")
         assert not slow.is_a("External")
         given = {"x": z, "p": nlp.p_value}
         args = [given.get(fast.name_in(i), rng.normal(size=fast.sparsity_in(i).shape))
@@ -170,13 +171,11 @@ def test_the_parallel_hessian_gives_the_bits_of_its_parts_summed_on_one_thread(m
     as the parts' sum on one thread (a zero's sign aside), at random points and multipliers,
     also when four threads call it at once; within ``threads(1)`` (a problem's ``threads=1``)
     the caller computes both, to the same bits."""
-    import threading
-
     from tests.test_threads import hammer
     p = problems.get("dual_arm_reach")
     nlp, rng = p.nlp(), np.random.default_rng(9)
     hess = Ipopt(hessian="exact").nlpsol(p)[1].get_function("nlp_hess_l")
-    parallel = parallel_hessian.behind(hess)
+    parallel = parallel_derivatives.behind(hess)
     assert parallel is not None, "the parts are compiled"
     ran_on: set[str] = set()
 
@@ -190,23 +189,99 @@ def test_the_parallel_hessian_gives_the_bits_of_its_parts_summed_on_one_thread(m
     points = [[_random_point(nlp, rng), nlp.p_value, rng.uniform(0.5, 2),
                rng.normal(size=nlp.g.numel())] for _ in range(4)]
     alone = [np.array(parallel.sequential(*args)) for args in points]
-    with parallel_hessian.threads(2):
+    with parallel_derivatives.threads(2):
         for args, want in zip(points, alone, strict=True):
             assert np.count_nonzero(want) > 0.5 * want.size
             np.testing.assert_array_equal(np.array(hess(*args)), want)
         got = hammer(lambda i: (i % 4, np.array(hess(*points[i % 4]))), n_threads=4, calls=5)
     for k, h in (r for per_thread in got for r in per_thread):
         np.testing.assert_array_equal(h, alone[k])
-    assert ran_on == {"trajopt-hessian"}
+    assert ran_on == {"trajopt-derivatives"}
     ran_on.clear()
-    with parallel_hessian.threads(1):
+    with parallel_derivatives.threads(1):
         np.testing.assert_array_equal(np.array(hess(*points[0])), alone[0])
     assert ran_on == {threading.current_thread().name}
     ran_on.clear()
     one = problems.get("dual_arm_reach", threads=1)  # its NLP shares the compiled Hessian
     np.testing.assert_array_equal(Ipopt(hessian="exact").solve(one).x,
                                   Ipopt(hessian="exact").solve(p).x)
-    assert ran_on == {threading.current_thread().name, "trajopt-hessian"}
+    assert ran_on == {threading.current_thread().name, "trajopt-derivatives"}
+
+
+class _Spy:
+    """A compiled call that notes the threads it ran on."""
+
+    def __init__(self, call) -> None:
+        self.call, self.ran_on = call, []
+
+    def __call__(self, inputs):
+        self.ran_on.append(threading.current_thread().name)
+        return self.call(inputs)
+
+    @property
+    def outputs(self):
+        return self.call.outputs
+
+
+def test_the_iterate_gives_the_bits_of_the_compiled_gradient_and_jacobian(monkeypatch):
+    """IPOPT's gradient and Jacobian read from the iterate (∂g/∂x computed on the worker
+    during the ∇f call, read by the ∂g/∂x call at the same point): the bits of the compiled
+    Functions called by CasADi, at the last ∇f call's point and at others (another x, another
+    p), also when four threads call them at once, and within ``threads(1)``; the Hessian at
+    that point (with the iterate's lifted values) and at another, the bits of its parts summed
+    on one thread."""
+    from tests.test_threads import hammer
+    p = problems.get("dual_arm_reach")
+    nlp, rng = p.nlp(), np.random.default_rng(11)
+    solver = Ipopt(hessian="exact").nlpsol(p)[1]
+    grad, jac, hess = (solver.get_function(name)
+                       for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"))
+    of_grad, of_jac, of_hess = (parallel_derivatives.behind(f) for f in (grad, jac, hess))
+    iterate = of_grad.iterate
+    assert of_jac.iterate is iterate and of_hess.iterate is iterate
+    spy, own_lifted = _Spy(iterate._jac), _Spy(of_hess._lifted)
+    monkeypatch.setattr(iterate, "_jac", spy)
+    monkeypatch.setattr(of_hess, "_lifted", own_lifted)
+
+    def want(fn, *args):
+        return [np.array(out) for out in fn(*args)]
+
+    def same(got, expected):
+        for a, b in zip(got, expected, strict=True):
+            np.testing.assert_array_equal(np.array(a), b)
+
+    z1, z2 = _random_point(nlp, rng), _random_point(nlp, rng)
+    p1 = nlp.p_value
+    p2 = p1 + rng.normal(scale=1e-3, size=p1.shape)
+    lam = [rng.uniform(0.5, 2), rng.normal(size=nlp.g.numel())]
+    with parallel_derivatives.threads(2):
+        same(grad(z1, p1), want(of_grad.compiled, z1, p1))
+        same(jac(z1, p1), want(of_jac.compiled, z1, p1))
+        assert spy.ran_on == ["trajopt-derivatives"]  # during the ∇f call, read after
+        same(jac(z2, p1), want(of_jac.compiled, z2, p1))
+        grad(z1, p1)
+        same(jac(z1, p2), want(of_jac.compiled, z1, p2))
+        assert spy.ran_on == ["trajopt-derivatives", threading.current_thread().name] * 2
+        grad(z1, p1)
+        np.testing.assert_array_equal(np.array(hess(z1, p1, *lam)),
+                                      np.array(of_hess.sequential(z1, p1, *lam)))
+        assert own_lifted.ran_on == []
+        np.testing.assert_array_equal(np.array(hess(z2, p1, *lam)),
+                                      np.array(of_hess.sequential(z2, p1, *lam)))
+        assert len(own_lifted.ran_on) == 1
+        points = [_random_point(nlp, rng) for _ in range(4)]
+        wanted = [(want(of_grad.compiled, z, p1), want(of_jac.compiled, z, p1))
+                  for z in points]
+        got = hammer(lambda i: (i % 4, grad(points[i % 4], p1), jac(points[i % 4], p1)),
+                     n_threads=4, calls=5)
+    for k, g, j in (r for per_thread in got for r in per_thread):
+        same(g, wanted[k][0])
+        same(j, wanted[k][1])
+    spy.ran_on.clear()
+    with parallel_derivatives.threads(1):
+        same(grad(z2, p2), want(of_grad.compiled, z2, p2))
+        same(jac(z2, p2), want(of_jac.compiled, z2, p2))
+    assert spy.ran_on == [threading.current_thread().name]
 
 
 def test_the_modified_hessian_is_the_exact_one_with_absolute_eigenvalues():

@@ -102,16 +102,16 @@ def test_one_ipopt_object_on_four_threads_gives_the_serial_results():
 def test_a_forked_child_computes_the_parallel_hessian_on_a_worker_of_its_own():
     """Forked while the parent's Hessian worker is taken (its lock held, as by a thread in
     the middle of a Hessian), a child starts a worker of its own and gives the parent's bits."""
-    from solvers import parallel_hessian
+    from solvers import parallel_derivatives
     p = problems.get("single_arm_reach")
     nlp, rng = p.nlp(), np.random.default_rng(10)
     hess = Ipopt(hessian="exact").nlpsol(p)[1].get_function("nlp_hess_l")
-    assert parallel_hessian.behind(hess) is not None
+    assert parallel_derivatives.behind(hess) is not None
     args = [nlp.lbz + 0.4 * (nlp.ubz - nlp.lbz), nlp.p_value, 1.0,
             rng.normal(size=nlp.g.numel())]
-    with parallel_hessian.threads(2):
+    with parallel_derivatives.threads(2):
         want = np.array(hess(*args))  # the parent's worker runs now
-    with parallel_hessian.WORKER._turn:
+    with parallel_derivatives.WORKER._turn:
         got = in_forked_child(lambda: np.array(hess(*args)))
     np.testing.assert_array_equal(got, want)
 

@@ -1,13 +1,16 @@
-"""IPOPT's Lagrangian Hessian with its compiled parts on two threads.
+"""IPOPT's derivatives with their compiled parts on two threads.
 
-:class:`~problems.derivatives.HessianParts` splits ∇²L into the lifted values (ℓ, D), then
-Tᵀ∇²L̃T and the kernels' curvatures, both of (z, p, ℓ, λ): two independent sums of comparable
-cost. Called one after the other they take the whole Hessian's time on one processor while the
-machine's other one idles (IPOPT and its derivatives are single-threaded). Here the curvatures
-run on a worker thread while the caller runs Tᵀ∇²L̃T, each compiled Function called through
-ctypes (which lets go of the GIL) on work arrays of its own, and the parts are summed as
-:meth:`~problems.derivatives.HessianParts.assembled` sums them: the same numbers, to the bit
-(a zero may lose its sign). Within a solve the problem's ``threads`` bound it (:func:`threads`).
+IPOPT and its derivatives are single-threaded: called one after the other they leave the
+machine's other processor idle. At each point it accepts IPOPT asks for ∇f, then ∂g/∂x, then
+∇²L (:class:`Iterate`): at the ∇f call the caller computes ∇f and the Hessian's lifted values
+(ℓ, D) while a worker thread computes ∂g/∂x, which the next call reads. The Hessian
+(:class:`~problems.derivatives.HessianParts`) is, once (ℓ, D) are known, two independent sums
+of comparable cost, Tᵀ∇²L̃T and the kernels' curvatures (:class:`ParallelHessian`): the
+curvatures run on the worker while the caller runs Tᵀ∇²L̃T. Each compiled Function is called
+through ctypes (which lets go of the GIL) on work arrays of its own, and the Hessian's parts are
+summed as :meth:`~problems.derivatives.HessianParts.assembled` sums them: the same numbers as
+the compiled Functions called one after the other, to the bit (a zero may lose its sign).
+Within a solve the problem's ``threads`` bound it (:func:`threads`).
 """
 
 from __future__ import annotations
@@ -92,7 +95,7 @@ class Worker:
     def _start(self) -> None:
         self._go, self._done = threading.Event(), threading.Event()
         self._job, self._error = None, None
-        threading.Thread(target=self._loop, name="trajopt-hessian", daemon=True).start()
+        threading.Thread(target=self._loop, name="trajopt-derivatives", daemon=True).start()
         self._started = True
 
     def _loop(self) -> None:
@@ -137,12 +140,12 @@ class Worker:
 
 
 WORKER = Worker()
-"""The worker thread that every parallel Hessian of the process shares."""
+"""The worker thread that every parallel derivative of the process shares."""
 
 
 @contextlib.contextmanager
 def threads(n: int | None) -> Iterator[None]:
-    """Within it, the Hessians run their parts on two threads only if ``n`` (None: the
+    """Within it, the derivatives run their parts on two threads only if ``n`` (None: the
     machine's CPUs) is 2 or more: a solve within its problem's ``threads`` (IPOPT's solves take
     turns, so one solve's setting is not another's)."""
     enabled = WORKER.enabled
@@ -166,14 +169,101 @@ def _scatter(part: ca.Sparsity, out: ca.Sparsity) -> tuple[np.ndarray, np.ndarra
     return at >= 0, at[at >= 0]
 
 
+def _same(a: np.ndarray, b: np.ndarray | None) -> bool:
+    """Whether ``a`` has ``b``'s bits."""
+    return b is not None and a.tobytes() == b.tobytes()
+
+
+def _write(outputs: list[np.ndarray], res: list[np.ndarray | None]) -> None:
+    """Each output into its buffer in ``res`` (None: not asked for)."""
+    for out, r in zip(outputs, res, strict=True):
+        if r is not None:
+            r[:] = out
+
+
+class Iterate:
+    """∇f and ∂g/∂x (IPOPT's ``grad_f``, ``jac_g``: (x, p) → (f, ∇f), (g, ∂g/∂x)) and the
+    Hessian's ``lifted`` values at the point of the last ∇f call: ∂g/∂x computed on
+    :data:`WORKER` during that call, read by the next ones at the same (x, p) bits (at any
+    other point, computed then). One object per NLP's compiled derivatives; calls from several
+    threads take turns."""
+
+    def __init__(self, grad_f: ca.Function, jac_g: ca.Function, lifted: ca.Function) -> None:
+        self._grad, self._jac = CompiledCall(grad_f), CompiledCall(jac_g)
+        self._lifted = CompiledCall(lifted)
+        self._x: np.ndarray | None = None  # the point whose ∂g/∂x and (ℓ, D) are held
+        self._p: np.ndarray | None = None
+        self._lock = threading.Lock()
+
+    def gradient(self, x: np.ndarray, p: np.ndarray, res: list[np.ndarray | None]) -> None:
+        """(f, ∇f) at (x, p) into ``res``; ∂g/∂x and (ℓ, D) there made ready."""
+        with self._lock:
+            x, p = x.copy(), p.copy()  # CasADi's buffers may change before the next call
+            self._x = self._p = None
+            ready = []
+
+            def job() -> None:
+                try:
+                    self._jac([x, p])
+                    ready.append(True)
+                except RuntimeError:  # jacobian() computes it again, and raises there
+                    pass
+
+            def here() -> None:
+                _write(self._grad([x, p]), res)
+                self._lifted([x, p])
+
+            WORKER.beside(job, here)
+            if ready:
+                self._x, self._p = x, p
+
+    def jacobian(self, x: np.ndarray, p: np.ndarray, res: list[np.ndarray | None]) -> None:
+        """(g, ∂g/∂x) at (x, p) into ``res``: the ones made ready, or computed now."""
+        with self._lock:
+            if not (_same(x, self._x) and _same(p, self._p)):
+                self._x = self._p = None
+                self._jac([x, p])
+            _write(self._jac.outputs, res)
+
+    def lifted(self, x: np.ndarray, p: np.ndarray) -> list[np.ndarray] | None:
+        """Copies of the lifted values (ℓ, D) made ready at (x, p), or None."""
+        with self._lock:
+            if _same(x, self._x) and _same(p, self._p):
+                return [a.copy() for a in self._lifted.outputs]
+            return None
+
+
+class IterateCallback(NLPCallback):
+    """IPOPT's ``grad_f`` (``gradient``) or ``jac_g``, ``like``'s signature, from ``iterate``."""
+
+    def __init__(self, like: ca.Function, iterate: Iterate, gradient: bool) -> None:
+        self.compiled, self.iterate = like, iterate
+        self._read = iterate.gradient if gradient else iterate.jacobian
+        self._inputs = [np.zeros(like.nnz_in(i)) for i in range(like.n_in())]
+        NLPCallback.__init__(self, f"{like.name()}_iterate_{len(made())}", like)
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg: tuple, res: tuple) -> int:
+        """Writes the outputs' nonzeros into ``res`` from the nonzeros of (x, p) in ``arg``:
+        CasADi's buffers, read and written in place (a missing input is zero)."""
+        x, p = (np.frombuffer(a, dtype=np.float64) if a is not None and len(a) else zero
+                for a, zero in zip(arg, self._inputs, strict=True))
+        self._read(x, p, [np.frombuffer(r, dtype=np.float64) if r is not None and len(r)
+                          else None for r in res])
+        return 0
+
+
 class ParallelHessian(NLPCallback):
     """``nlp_hess_l`` (x, p, lam_f, lam_g) → triu ∇²L of the compiled ``lifted``, ``along``
     and ``curvatures`` of ``parts``: Tᵀ∇²L̃T on the calling thread, the curvatures on
     :data:`WORKER`'s, summed as ``sequential`` (their :meth:`HessianParts.assembled`) sums
-    them."""
+    them; the lifted values those of ``iterate`` where it holds them for (x, p)."""
 
     def __init__(self, parts: HessianParts, lifted: ca.Function, along: ca.Function,
-                 curvatures: list[ca.Function]) -> None:
+                 curvatures: list[ca.Function], iterate: Iterate | None = None) -> None:
+        self.iterate = iterate
         self.sequential = parts.assembled(lifted, along, curvatures)
         self.compiled = (lifted, along, list(curvatures))
         self.n_lifted = parts.n_lifted
@@ -226,7 +316,9 @@ class ParallelHessian(NLPCallback):
 
     def _evaluated(self, z: np.ndarray, p: np.ndarray, lam_f: np.ndarray,
                    lam_g: np.ndarray, out: np.ndarray) -> None:
-        lifted = self._lifted([z, p])
+        lifted = self.iterate.lifted(z, p) if self.iterate is not None else None
+        if lifted is None:
+            lifted = self._lifted([z, p])
         values = lifted[:self.n_lifted]
         curvature = self._curvature
 
@@ -244,17 +336,25 @@ class ParallelHessian(NLPCallback):
         out += curvature
 
 
-def assembled(parts: HessianParts, lifted: ca.Function, along: ca.Function,
-              curvatures: list[ca.Function]) -> ca.Function:
-    """The Hessian of the compiled parts: a :class:`ParallelHessian` where the parts fit it,
-    else ``parts.assembled`` of them."""
-    if ParallelHessian.fits(parts, lifted, along, curvatures):
-        return ParallelHessian(parts, lifted, along, curvatures)
-    return parts.assembled(lifted, along, curvatures)
+def derivatives(parts: HessianParts, grad_f: ca.Function, jac_g: ca.Function,
+                lifted: ca.Function, along: ca.Function, curvatures: list[ca.Function]
+                ) -> list[ca.Function]:
+    """IPOPT's ``grad_f``, ``jac_g`` and ``hess_lag`` of the compiled Functions: from one
+    :class:`Iterate` and a :class:`ParallelHessian` where they fit them, else the gradient
+    and the Jacobian as they are and ``parts.assembled`` of the Hessian's parts."""
+    if not ParallelHessian.fits(parts, lifted, along, curvatures):
+        return [grad_f, jac_g, parts.assembled(lifted, along, curvatures)]
+    if library_of(grad_f) is None or library_of(jac_g) is None:
+        return [grad_f, jac_g, ParallelHessian(parts, lifted, along, curvatures)]
+    iterate = Iterate(grad_f, jac_g, lifted)
+    return [IterateCallback(grad_f, iterate, gradient=True),
+            IterateCallback(jac_g, iterate, gradient=False),
+            ParallelHessian(parts, lifted, along, curvatures, iterate)]
 
 
-def behind(fn: ca.Function) -> ParallelHessian | None:
-    """The :class:`ParallelHessian` that ``fn`` calls (an nlpsol's ``get_function("nlp_hess_l")``),
-    or None if it is another Function."""
-    return next((h for h in made() if isinstance(h, ParallelHessian)
+def behind(fn: ca.Function) -> NLPCallback | None:
+    """The :class:`ParallelHessian` or :class:`IterateCallback` that ``fn`` is (an nlpsol's
+    ``get_function("nlp_hess_l")``, ``"nlp_grad_f"`` or ``"nlp_jac_g"``), or None if it is
+    another Function."""
+    return next((h for h in made() if isinstance(h, ParallelHessian | IterateCallback)
                  and h.name() == fn.name()), None)

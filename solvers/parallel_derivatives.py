@@ -262,7 +262,7 @@ class ParallelHessian(NLPCallback):
     them; the lifted values those of ``iterate`` where it holds them for (x, p)."""
 
     def __init__(self, parts: HessianParts, lifted: ca.Function, along: ca.Function,
-                 curvatures: list[ca.Function], iterate: Iterate | None = None) -> None:
+                 curvatures: list[ca.Function], iterate: Iterate) -> None:
         self.iterate = iterate
         self.sequential = parts.assembled(lifted, along, curvatures)
         self.compiled = (lifted, along, list(curvatures))
@@ -316,7 +316,7 @@ class ParallelHessian(NLPCallback):
 
     def _evaluated(self, z: np.ndarray, p: np.ndarray, lam_f: np.ndarray,
                    lam_g: np.ndarray, out: np.ndarray) -> None:
-        lifted = self.iterate.lifted(z, p) if self.iterate is not None else None
+        lifted = self.iterate.lifted(z, p)
         if lifted is None:
             lifted = self._lifted([z, p])
         values = lifted[:self.n_lifted]
@@ -340,12 +340,12 @@ def derivatives(parts: HessianParts, grad_f: ca.Function, jac_g: ca.Function,
                 lifted: ca.Function, along: ca.Function, curvatures: list[ca.Function]
                 ) -> list[ca.Function]:
     """IPOPT's ``grad_f``, ``jac_g`` and ``hess_lag`` of the compiled Functions: from one
-    :class:`Iterate` and a :class:`ParallelHessian` where they fit them, else the gradient
-    and the Jacobian as they are and ``parts.assembled`` of the Hessian's parts."""
-    if not ParallelHessian.fits(parts, lifted, along, curvatures):
+    :class:`Iterate` and a :class:`ParallelHessian` where they fit them (every one compiled),
+    else the gradient and the Jacobian as they are and ``parts.assembled`` of the Hessian's
+    parts."""
+    if not ParallelHessian.fits(parts, lifted, along, curvatures) or \
+            library_of(grad_f) is None or library_of(jac_g) is None:
         return [grad_f, jac_g, parts.assembled(lifted, along, curvatures)]
-    if library_of(grad_f) is None or library_of(jac_g) is None:
-        return [grad_f, jac_g, ParallelHessian(parts, lifted, along, curvatures)]
     iterate = Iterate(grad_f, jac_g, lifted)
     return [IterateCallback(grad_f, iterate, gradient=True),
             IterateCallback(jac_g, iterate, gradient=False),

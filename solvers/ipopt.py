@@ -29,7 +29,7 @@ from solvers.feasibility import best_index, violation
 from solvers.modified_hessian import ModifiedHessian
 from solvers.result import Result, judge
 from trajopt import checks as opt
-from trajopt import symmetric
+from trajopt import schur, symmetric
 from trajopt.codegen import (
     CASADI_LOCK,
     DERIVATIVE_FLAGS,
@@ -54,6 +54,7 @@ class IpoptOptions:
     feasibility_tol: float = 1e-6
     print_level: int = 0
     compiled: bool = True
+    linear_solver: str = "mumps"
     ipopt_options: dict | None = None
 
     @classmethod
@@ -73,6 +74,7 @@ class IpoptOptions:
         opt.number("feasibility_tol", self.feasibility_tol, strict=False)
         opt.integer("print_level", self.print_level, 0)
         opt.boolean("compiled", self.compiled)
+        opt.choice("linear_solver", self.linear_solver, LINEAR_SOLVERS)
         if self.ipopt_options is not None and not isinstance(self.ipopt_options, dict):
             raise ValueError(f"option ipopt_options must be a dict, got {self.ipopt_options!r}")
         if self.ipopt_options:
@@ -84,6 +86,10 @@ HESSIANS = ("exact", "modified", "limited-memory")
 Hessian of its approximate attitude rollout, :mod:`problems.derivatives`), the same made
 positive definite (:mod:`solvers.modified_hessian`, the default), or IPOPT's quasi-Newton
 approximation."""
+LINEAR_SOLVERS = ("mumps", "schur")
+"""The ``linear_solver`` option's values: IPOPT's MUMPS, or :mod:`trajopt.schur` (each
+constraint row's slack and multiplier eliminated onto the dense Schur complement of the
+variables)."""
 DEFAULTS = {f.name: f.default for f in fields(IpoptOptions)}
 """Every option's default, by name."""
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
@@ -161,6 +167,9 @@ class Ipopt:
     structure of the task, and cached on disk: the task's numbers are its parameters, so a
     new goal compiles nothing; in one process the nlpsol of one structure and settings is
     shared (:data:`SHARED`), so a new goal generates no code either);
+    linear_solver [``"mumps"``; ``"schur"``: :mod:`trajopt.schur`, which eliminates each
+    constraint row's slack and multiplier exactly and factorises the dense Schur complement of
+    the variables, for NLPs whose rows are dense in few variables (a scenario's)];
     ipopt_options [None] (more IPOPT options, passed through).
     """
 
@@ -215,6 +224,8 @@ class Ipopt:
                  "mumps_permuting_scaling": 0, "mumps_scaling": 0}
         if o.max_time is not None:
             ipopt["max_wall_time"] = float(o.max_time)
+        if o.linear_solver == "schur":
+            ipopt.update(schur.ipopt_options())
         ipopt.update(o.ipopt_options or {})
         # the task's numbers are the parameters p: NLPs of one structure share their code,
         # and in one process their nlpsol (SHARED)

@@ -20,7 +20,9 @@ import numpy as np
 
 from trajopt.codegen import build_library, open_ctypes
 
-FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
+FLAGS = ("-O3", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
+"""-O3: the Schur update's row loops vectorise; without contraction or reassociation they keep
+the bits of -O2."""
 
 
 @functools.cache

@@ -18,13 +18,15 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
   includes); IPOPT's iterations, time per
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
   Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: each
-  one's own: IPOPT's is ``"modified"``, the Hybrid's stage ``"exact"``);
+  one's own: IPOPT's is ``"modified"``, the Hybrid's stage ``"exact"``) and the
+  ``--linear-solver`` (default: MUMPS);
 * **cold first plan** (``panda_pair`` unless ``--cold`` names others): a fresh process with an
   empty kernel cache, from loading the robot to IPOPT's first successful plan, every compile
   included.
 
     python -m experiments.bench_planning [--repeats 3] [--task NAME ...] [--cold NAME ...]
-                                         [--hessian exact|modified] [--out DIR]
+                                         [--hessian exact|modified]
+                                         [--linear-solver mumps|schur] [--out DIR]
 
 Prints a Markdown table, and the machine's speed before and after (``bench_problems``' first row:
 the same code runs up to a third slower on some days, which this tells apart from a change);
@@ -55,6 +57,7 @@ from problems.statement import Scenario
 from problems.target import Target
 from problems.tasks import StaticTargets
 from solvers import Hybrid, Ipopt
+from solvers.ipopt import LINEAR_SOLVERS
 from trajopt import codegen
 
 TASKS = ("dual_arm_reach", "dual_arm_reactionless", "dual_arm_capture", "single_arm_reach",
@@ -93,13 +96,13 @@ def libraries() -> set[str]:
     return {path.name for path in codegen.cache_dir().glob("*.so")}
 
 
-def measure(task: str, repeats: int, hessian: str | None = None) -> dict:
+def measure(task: str, repeats: int, given: dict | None = None) -> dict:
     """The warm measurements of one task (see the module docstring), IPOPT (the Hybrid's too)
-    with the ``hessian`` option given (None: each one's default)."""
+    with the options ``given`` (``hessian``, ``linear_solver``; absent: each one's default)."""
     p = problem(task)
     x0 = p.default_guess()
     p.evaluate(x0)
-    given = {} if hessian is None else {"hessian": hessian}
+    given = given or {}
     ipopt = Ipopt(**given)
     ipopt.prepare(p)  # built, or loaded from the cache: the robot is built from here on
     before = libraries()
@@ -113,6 +116,7 @@ def measure(task: str, repeats: int, hessian: str | None = None) -> dict:
         planned.append(time.perf_counter() - start)
         succeeded += bool(plan.success)
     row = {"task": task, "hessian": ipopt.options.hessian,
+           "linear_solver": ipopt.options.linear_solver,
            "new_task_s": float(np.median(evaluated)),
            "new_task_plan_s": float(np.median(planned)), "new_task_plan_success": succeeded,
            "new_task_builds": len(libraries() - before)}
@@ -136,27 +140,29 @@ def measure(task: str, repeats: int, hessian: str | None = None) -> dict:
     return row
 
 
-def cold(task: str, hessian: str | None = None) -> dict:
-    """The cold first plan of ``task`` in a fresh process with an empty kernel cache."""
+def cold(task: str, given: dict | None = None) -> dict:
+    """The cold first plan of ``task`` in a fresh process with an empty kernel cache, IPOPT
+    with the options ``given``."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "TRAJOPT_CACHE": cache}
         start = time.perf_counter()
-        given = [] if hessian is None else ["--hessian", hessian]
+        flags = [a for k, v in (given or {}).items() for a in (f"--{k.replace('_', '-')}", v)]
         done = subprocess.run([sys.executable, "-m", "experiments.bench_planning",
-                               "--cold-child", task, *given], env=env,
+                               "--cold-child", task, *flags], env=env,
                               capture_output=True, text=True, check=True)
         total = time.perf_counter() - start
     out = json.loads(done.stdout.strip().splitlines()[-1])
     return {**out, "cold_process_s": total}
 
 
-def cold_child(task: str, hessian: str | None) -> None:
-    """In the fresh process: from loading the robot to IPOPT's first plan, as a user would
-    (IPOPT's derivatives and ``evaluate`` build side by side); prints JSON."""
+def cold_child(task: str, given: dict) -> None:
+    """In the fresh process: from loading the robot to IPOPT's first plan (IPOPT with the
+    options ``given``), as a user would (IPOPT's derivatives and ``evaluate`` build side by
+    side); prints JSON."""
     start = time.perf_counter()
     p = problem(task)
     stated = time.perf_counter()
-    r = Ipopt(**({} if hessian is None else {"hessian": hessian})).solve(p)
+    r = Ipopt(**given).solve(p)
     end = time.perf_counter()
     print(json.dumps({"cold_success": bool(r.success), "cold_plan_s": end - start,
                       "cold_state_s": stated - start, "cold_solve_s": r.wall_time}))
@@ -202,22 +208,27 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         help="tasks whose cold first plan is measured (default: panda_pair)")
     parser.add_argument("--hessian", choices=("exact", "modified"),
                         help="IPOPT's Hessian, the Hybrid's too (default: each one's own)")
+    parser.add_argument("--linear-solver", choices=LINEAR_SOLVERS,
+                        help="IPOPT's KKT solver, the Hybrid's too (default: MUMPS)")
     parser.add_argument("--out", type=Path, help="directory for planning.md and planning.csv")
     parser.add_argument("--cold-child", choices=TASKS, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    given = {k: v for k, v in (("hessian", args.hessian),
+                               ("linear_solver", args.linear_solver)) if v is not None}
     if args.cold_child:
-        cold_child(args.cold_child, args.hessian)
+        cold_child(args.cold_child, given)
         return []
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
     print(f"machine: {cpu_name()}, {os.cpu_count()} CPUs, load average "
-          f"{os.getloadavg()[0]:.2f}; IPOPT's Hessian: {args.hessian or 'default'}", flush=True)
+          f"{os.getloadavg()[0]:.2f}; IPOPT's Hessian: {args.hessian or 'default'}, its KKT "
+          f"solver: {args.linear_solver or 'default'}", flush=True)
     before = evaluate_rate(1.0)
     rows = []
     for task in args.task or TASKS:
-        row = measure(task, args.repeats, args.hessian)
+        row = measure(task, args.repeats, given)
         if task in (args.cold or ["panda_pair"]):
-            row.update(cold(task, args.hessian))
+            row.update(cold(task, given))
         rows.append(row)
         print(f"{task}: " + ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
                                       for k, v in row.items() if k != "task"), flush=True)

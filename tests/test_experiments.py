@@ -473,7 +473,8 @@ def test_animation_frames_are_evenly_spaced_in_time():
 
 def test_the_planning_benchmark_measures_the_hessian_it_is_given(tmp_path):
     """bench_planning's rows for single_arm_reach (one repeat, no cold plan): IPOPT's
-    iterations are those of a direct solve with the same Hessian, and the table is written."""
+    iterations are those of a direct solve with the same Hessian (or KKT solver), and the
+    table is written."""
     from experiments import bench_planning
     from solvers import Ipopt
     p = problems.get("single_arm_reach")
@@ -489,3 +490,7 @@ def test_the_planning_benchmark_measures_the_hessian_it_is_given(tmp_path):
         text = (out / "planning.md").read_text()
         assert text.splitlines()[2].startswith(f"| single_arm_reach | {hessian} |")
         assert "`dual_arm_reach.evaluate` (bench_problems' batch of 40)" in text
+    (row,) = bench_planning.main(["--task", "single_arm_reach", "--repeats", "1",
+                                  "--linear-solver", "schur"])
+    assert row["linear_solver"] == "schur" and row["ipopt_success"] == row["hybrid_success"] == 1
+    assert row["ipopt_iterations"] == Ipopt(linear_solver="schur").solve(p).nit

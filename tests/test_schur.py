@@ -96,8 +96,8 @@ def test_general_symmetric_matrices_with_two_by_two_pivots():
 def test_singular_matrices_are_reported():
     """The pattern of a KKT system with values that make it singular: a variable's row zero,
     IFLAG 3 (rank n − 1) with the other eigenvalues' signs; a light block singular on its own
-    (a slack's coupling to its multiplier zero), IFLAG −5, as MA27 flags a singular matrix,
-    for IPOPT to perturb."""
+    (a slack's coupling to its multiplier zero, or a block singular but for rounding), IFLAG
+    −5, as MA27 flags a singular matrix, for IPOPT to perturb."""
     rng = np.random.default_rng(4)
     a = _kkt(rng, 5, 30)
     structure = a != 0
@@ -109,6 +109,14 @@ def test_singular_matrices_are_reported():
     cut = a.copy()
     cut[5, 35] = cut[35, 5] = 0.0
     assert schur.Factor(a.shape[0], *_triplets(cut, structure, rng)).status == -5
+    # a block singular in exact arithmetic whose elimination leaves a pivot of rounding's size
+    # (~1e-17 of its terms): -5 too, not a Schur complement of 1e17 with IFLAG 0
+    g = rng.normal(size=(40, 40))
+    rounded = np.zeros((43, 43))
+    rounded[:40, :40] = g @ g.T + 40 * np.eye(40)
+    rounded[40:, 40:] = [[0.0, 0.3, 0.0], [0.3, 0.7, 0.1], [0.0, 0.1, 0.0]]
+    rounded[40, 0] = rounded[0, 40] = rounded[42, 1] = rounded[1, 42] = 1.0
+    assert schur.Factor(43, *_triplets(rounded, rounded != 0, rng)).status == -5
 
 
 def test_factorisations_on_four_threads_give_the_serial_bits():

@@ -9,20 +9,26 @@
    Kaufman pivoting within the block) and factorises the dense Schur complement of the heavy
    nodes (Bunch-Kaufman, full storage). The inertia is the sum of the blocks' and the Schur
    complement's (Haynsworth). Pivoting stays within a block: a block that is singular on its
-   own is reported as a singular matrix (IFLAG -5), which IPOPT answers with a perturbation.
+   own (a pivot at most TINY of the terms it was summed from) is reported as a singular matrix
+   (IFLAG -5), which IPOPT answers with a perturbation.
 
    MA27's conventions are kept where IPOPT reads them: 1-based triplets of one triangle
    (duplicates summed, entries out of range ignored with IFLAG 1 in the analysis), the
    values in A(1:NZ) on entry to the factorisation and kept there, INFO(1) the flag, INFO(2)
    the size asked for (IFLAG -3, -4) or the rank (IFLAG 3), INFO(5) and INFO(6) the real and
-   integer space the factorisation needs, INFO(15) the number of negative eigenvalues. The
+   integer space the factorisation needs, INFO(15) the number of negative eigenvalues (the
+   solve writes no INFO: IPOPT before 3.14.14 passed it 5 doubles). The
    analysis keeps the split in IKEEP and NSTEPS; the factorisation rebuilds the rest in IW from
-   them and the triplets (IPOPT gives IW anew after the analysis). ICNTL and CNTL are
-   accepted and not read. No state outside the arguments: any number of factorisations may
-   run at once on their own arrays. Scalar loops in a fixed order, built without contraction:
-   the same bits on every x86-64. */
+   them and the triplets (IPOPT gives IW anew after the analysis), or reuses the IW of the last
+   one when hashes of the structure and of that layout match. ICNTL and CNTL are
+   accepted and not read (IPOPT's pivot tolerance changes nothing here). A structure that does
+   not split into at most HEAVY_MAX heavy nodes fails the analysis (IFLAG -1). No state
+   outside the arguments: any number of factorisations may run at once on their own arrays.
+   Loops in a fixed order, built without contraction or reassociation: the same bits on every
+   x86-64. */
 #include "schur.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,11 +37,13 @@
 #define HEAVY_MAX 2048  /* nodes in the dense Schur complement */
 #define ROUNDS 64       /* rounds of the split */
 #define ALPHA 0.6403882032022076 /* Bunch-Kaufman's (1 + sqrt(17)) / 8 */
+#define TINY 0x1p-40 /* a pivot this small against the terms it was summed from is zero */
 
 /* IW's header: then heavy (h), bstart (nb + 1), light (n - h), hstart (nb + 1), aoff (nb + 1),
    pivl (n - h), perml (n - h), pivh (h), permh (h), dest (nz), hlist (sum of h_b) */
 enum { MAGIC, N_AT, NZ_AT, NB_AT, H_AT, MAXK_AT, SUMHB_AT, S_AT, MAXKH_AT, LA_AT, HASH_AT,
-       HEADER = HASH_AT + 2 };
+       BODY_AT = HASH_AT + 2, HEADER = BODY_AT + 2 };
+#define SIZE_MAX_INT (INT_MAX / 8) /* IPOPT allocates several times what INFO(5), INFO(6) ask */
 #define MAGIC_VALUE 0x5c4a27
 
 typedef struct {
@@ -66,8 +74,12 @@ static long iw_size(int n, int nz, int nb, int h, int sumhb) {
 /* Bunch-Kaufman LDL^T of the symmetric n x n matrix m (full row-major storage, both
    triangles): L unit lower in the strict lower triangle, D's 1 x 1 and 2 x 2 blocks on and
    below the diagonal, piv 1 (a 1 x 1 pivot), 2 and 0 (the two rows of a 2 x 2 one), perm the
-   original index of each position. Counts the negative eigenvalues and the zero pivots. */
-static void bk_factor(int n, double *m, int *perm, int *piv, int *neg, int *zero) {
+   original index of each position. Counts the negative eigenvalues and the zero pivots: a
+   pivot is zero when it is at most TINY times the magnitude of the terms it was summed from
+   (mag: on entry, that of each diagonal entry; rounding leaves about 1e-16 of it where the
+   exact pivot is zero, and IPOPT's perturbations are far above TINY). */
+static void bk_factor(int n, double *m, int *perm, int *piv, double *mag, int *neg,
+                      int *zero) {
     for (int i = 0; i < n; i++) perm[i] = i;
     int k = 0;
     while (k < n) {
@@ -115,17 +127,22 @@ static void bk_factor(int n, double *m, int *perm, int *piv, int *neg, int *zero
             int t = perm[kk];
             perm[kk] = perm[kp];
             perm[kp] = t;
+            double u = mag[kk];
+            mag[kk] = mag[kp];
+            mag[kp] = u;
         }
         if (size == 1) {
             double d = m[(long)k * n + k];
             piv[k] = 1;
-            if (d < 0.0) (*neg)++;
+            if (fabs(d) <= TINY * mag[k]) (*zero)++;
+            else if (d < 0.0) (*neg)++;
             for (int i = k + 1; i < n; i++) {
                 double li = m[(long)i * n + k] / d;
                 for (int j = k + 1; j <= i; j++) {
                     double v = m[(long)i * n + j] - li * m[(long)j * n + k];
                     m[(long)i * n + j] = v;
                 }
+                mag[i] += fabs(li * m[(long)i * n + k]);
             }
             for (int i = k + 1; i < n; i++) {
                 m[(long)i * n + k] /= d;
@@ -137,7 +154,8 @@ static void bk_factor(int n, double *m, int *perm, int *piv, int *neg, int *zero
             double c = m[(long)(k + 1) * n + k + 1], det = a * c - b * b;
             piv[k] = 2;
             piv[k + 1] = 0;
-            if (det < 0.0) (*neg)++;
+            if (fabs(det) <= TINY * (fabs(a * c) + b * b)) *zero += 2;
+            else if (det < 0.0) (*neg)++;
             else if (a + c < 0.0) *neg += 2;
             for (int i = k + 2; i < n; i++) {
                 double ui = m[(long)i * n + k], vi = m[(long)i * n + k + 1];
@@ -147,6 +165,7 @@ static void bk_factor(int n, double *m, int *perm, int *piv, int *neg, int *zero
                                                      + l2 * m[(long)j * n + k + 1]);
                     m[(long)i * n + j] = v;
                 }
+                mag[i] += fabs(l1 * ui) + fabs(l2 * vi);
             }
             for (int i = k + 2; i < n; i++) {
                 double ui = m[(long)i * n + k], vi = m[(long)i * n + k + 1];
@@ -172,8 +191,9 @@ static void bk_solve(int n, const double *m, const int *perm, const int *piv, do
         }
     }
     for (int k = 0; k < n; k++) {
-        if (piv[k] == 1) {
-            c[k] /= m[(long)k * n + k];
+        if (piv[k] == 1) { /* a zero pivot's component 0, as MA27 leaves it */
+            double d = m[(long)k * n + k];
+            c[k] = d != 0.0 ? c[k] / d : 0.0;
         } else if (piv[k] == 2) {
             double a = m[(long)k * n + k], b = m[(long)(k + 1) * n + k];
             double d = m[(long)(k + 1) * n + k + 1], det = a * d - b * b;
@@ -221,7 +241,7 @@ static void bk_solve_rows(int k, const double *m, const int *perm, const int *pi
         double *tr = t + (long)r * ncol;
         if (piv[r] == 1) {
             double d = m[(long)r * k + r];
-            for (int q = 0; q < ncol; q++) tr[q] /= d;
+            for (int q = 0; q < ncol; q++) tr[q] = d != 0.0 ? tr[q] / d : 0.0;
         } else if (piv[r] == 2) {
             double a = m[(long)r * k + r], b = m[(long)(r + 1) * k + r];
             double d = m[(long)(r + 1) * k + r + 1], det = a * d - b * b, *tn = tr + ncol;
@@ -352,12 +372,26 @@ done:
 static int *layout(int n, int nz, const int *irn, const int *icn, const int *ikeep, int nb,
                    Layout *L) {
     int h = 0, maxk = 0;
+    if (nb < 0) return NULL;
     int *k = calloc((size_t)nb + 1, sizeof(int)), *count = calloc((size_t)nb + 1, sizeof(int));
     for (int i = 0; i < n; i++) {
         if (ikeep[i] < 0) h++;
         else if (ikeep[i] < nb && k) k[ikeep[i]]++;
         else { free(k); free(count); return NULL; }
     }
+    /* ikeep must be a split: heavy indices 0..h-1 and each block's positions 0..k_b-1, once */
+    int *seen = calloc((size_t)n + 1, sizeof(int)), bad = !seen || h > HEAVY_MAX;
+    for (int b = 0; b < nb && !bad; b++) bad = k[b] > BLOCK_MAX || k[b] < 1;
+    for (int i = 0, at = 0; i < nb && !bad; i++) { count[i] = at; at += k[i]; }
+    for (int i = 0; i < n && !bad; i++) {
+        long slot = ikeep[i] < 0 ? -(long)ikeep[i] - 1
+                                  : (long)h + count[ikeep[i]] + ikeep[n + i];
+        bad = (ikeep[i] < 0 ? slot >= h : ikeep[n + i] < 0 || ikeep[n + i] >= k[ikeep[i]])
+              || seen[slot]++;
+    }
+    free(seen);
+    if (bad) { free(k); free(count); return NULL; }
+    memset(count, 0, sizeof(int) * ((size_t)nb + 1));
     int *byblock = malloc(sizeof(int) * ((size_t)nz + 1)), *stamp = malloc(sizeof(int) * ((size_t)h + 1));
     int *where = malloc(sizeof(int) * ((size_t)h + 1)), *cols = malloc(sizeof(int) * ((size_t)nz + 1));
     int *hb = calloc((size_t)nb + 1, sizeof(int)), *qs = malloc(sizeof(int) * ((size_t)h + 1));
@@ -405,6 +439,7 @@ static int *layout(int n, int nz, const int *irn, const int *icn, const int *ike
     }
     L->n = n; L->nz = nz; L->nb = nb; L->h = h; L->maxk = maxk; L->sumhb = sumhb;
     L->liw = iw_size(n, nz, nb, h, sumhb);
+    if (L->liw > SIZE_MAX_INT) goto fail;
     iw = calloc((size_t)L->liw, sizeof(int));
     if (!iw) goto fail;
     iw[MAGIC] = MAGIC_VALUE; iw[N_AT] = n; iw[NZ_AT] = nz; iw[NB_AT] = nb; iw[H_AT] = h;
@@ -422,7 +457,8 @@ static int *layout(int n, int nz, const int *irn, const int *icn, const int *ike
     L->aoff[nb] = (int)at;
     L->s_at = at;
     iw[S_AT] = (int)at;
-    L->la = at + (long)h * h + 2 * maxkh;
+    L->la = at + (long)h * h + h + 2 * maxkh; /* S, its diagonal's magnitudes, scratch */
+    if (L->la > SIZE_MAX_INT) goto fail; /* every offset below fits an int */
     L->maxkh = maxkh;
     iw[MAXKH_AT] = (int)maxkh;
     iw[LA_AT] = (int)L->la;
@@ -474,6 +510,16 @@ static unsigned long long structure_hash(int n, int nz, const int *irn, const in
     return hsh;
 }
 
+/* The hash of IW's layout (all but the pivots, which each factorisation writes). */
+static unsigned long long body_hash(const Layout *L) {
+    unsigned long long hsh = 1469598103934665603ULL;
+    const int *from[2] = {L->heavy, L->dest}, *to[2] = {L->pivl, L->hlist + L->sumhb};
+    for (int part = 0; part < 2; part++)
+        for (const int *p = from[part]; p < to[part]; p++)
+            hsh = (hsh ^ (unsigned)*p) * 1099511628211ULL;
+    return hsh;
+}
+
 /* L from IW's header, pointing into iw. */
 static void read_header(Layout *L, int *iw) {
     L->n = iw[N_AT]; L->nz = iw[NZ_AT]; L->nb = iw[NB_AT]; L->h = iw[H_AT];
@@ -519,18 +565,27 @@ void ma27bd_(const int *n, const int *nz, const int *irn, const int *icn, double
     Layout L;
     unsigned long long hsh = structure_hash(*n, *nz, irn, icn, ikeep, *nsteps);
     int lo = (int)(unsigned)(hsh & 0xffffffffULL), hi = (int)(unsigned)(hsh >> 32);
-    if (*liw >= HEADER && iw[MAGIC] == MAGIC_VALUE && iw[HASH_AT] == lo
-            && iw[HASH_AT + 1] == hi && iw[N_AT] == *n && iw[NZ_AT] == *nz
-            && iw_size(iw[N_AT], iw[NZ_AT], iw[NB_AT], iw[H_AT], iw[SUMHB_AT]) <= *liw
-            && iw[LA_AT] <= *la) {
+    int reuse = *liw >= HEADER && iw[MAGIC] == MAGIC_VALUE && iw[HASH_AT] == lo
+        && iw[HASH_AT + 1] == hi && iw[N_AT] == *n && iw[NZ_AT] == *nz
+        && iw[NB_AT] == *nsteps && iw[H_AT] >= 0 && iw[H_AT] <= *n && iw[SUMHB_AT] >= 0
+        && iw_size(iw[N_AT], iw[NZ_AT], iw[NB_AT], iw[H_AT], iw[SUMHB_AT]) <= *liw
+        && iw[LA_AT] <= *la;
+    if (reuse) {
         read_header(&L, iw);
-    } else {
+        unsigned long long body = body_hash(&L);
+        reuse = iw[BODY_AT] == (int)(unsigned)(body & 0xffffffffULL)
+            && iw[BODY_AT + 1] == (int)(unsigned)(body >> 32);
+    }
+    if (!reuse) {
         int *made = layout(*n, *nz, irn, icn, ikeep, *nsteps, &L);
         if (!made) { info[0] = -1; info[1] = *n; return; }
         if (L.liw > *liw) { info[0] = -3; info[1] = (int)L.liw; free(made); return; }
         if (L.la > *la) { info[0] = -4; info[1] = (int)L.la; free(made); return; }
+        unsigned long long body = body_hash(&L);
         made[HASH_AT] = lo;
         made[HASH_AT + 1] = hi;
+        made[BODY_AT] = (int)(unsigned)(body & 0xffffffffULL);
+        made[BODY_AT + 1] = (int)(unsigned)(body >> 32);
         memcpy(iw, made, sizeof(int) * (size_t)L.liw);
         free(made);
         point(&L, iw);
@@ -540,9 +595,8 @@ void ma27bd_(const int *n, const int *nz, const int *irn, const int *icn, double
     memset(a + *nz, 0, sizeof(double) * (size_t)(L.la - *nz));
     for (int t = 0; t < *nz; t++)
         if (L.dest[t] >= 0) a[L.dest[t]] += a[t];
-    double *s = a + L.s_at, *w = s + (long)h * h;
-    for (int i = 0; i < h; i++)
-        for (int j = 0; j < i; j++) s[(long)j * h + i] = s[(long)i * h + j];
+    double *s = a + L.s_at, *mags = s + (long)h * h, *w = mags + h;
+    for (int i = 0; i < h; i++) mags[i] = fabs(s[(long)i * h + i]);
     for (int b = 0; b < L.nb; b++) {
         int k = L.bstart[b + 1] - L.bstart[b], hb = L.hstart[b + 1] - L.hstart[b];
         double *m = a + L.aoff[b], *bb = m + (long)k * k;
@@ -550,7 +604,9 @@ void ma27bd_(const int *n, const int *nz, const int *irn, const int *icn, double
         for (int i = 0; i < k; i++)
             for (int j = 0; j < i; j++) m[j * k + i] = m[i * k + j];
         int zeros = 0;
-        bk_factor(k, m, perm, piv, &neg, &zeros);
+        double mag[BLOCK_MAX];
+        for (int i = 0; i < k; i++) mag[i] = fabs(m[i * k + i]);
+        bk_factor(k, m, perm, piv, mag, &neg, &zeros);
         if (zeros) { info[0] = -5; info[1] = L.light[L.bstart[b]] + 1; return; }
         /* w = A_bb^{-1} B_b; then S -= B_b^T w on and below the diagonal (the heavy
            neighbours ascending) */
@@ -567,12 +623,13 @@ void ma27bd_(const int *n, const int *nz, const int *irn, const int *icn, double
                     for (int q2 = 0; q2 <= q1; q2++) row[q2] -= coef * wp[q2];
                 else
                     for (int q2 = 0; q2 <= q1; q2++) row[hl[q2]] -= coef * wp[q2];
+                mags[hl[q1]] += fabs(coef * wp[q1]);
             }
         }
     }
     for (int i = 0; i < h; i++)
         for (int j = 0; j < i; j++) s[(long)j * h + i] = s[(long)i * h + j];
-    bk_factor(h, s, L.permh, L.pivh, &neg, &zero);
+    bk_factor(h, s, L.permh, L.pivh, mags, &neg, &zero);
     info[14] = neg;
     if (zero) { info[0] = 3; info[1] = *n - zero; }
 }
@@ -580,8 +637,9 @@ void ma27bd_(const int *n, const int *nz, const int *irn, const int *icn, double
 void ma27cd_(const int *n, const double *a, const int *la, const int *iw, const int *liw,
              double *w, const int *maxfrt, double *rhs, int *iw1, const int *nsteps,
              const int *icntl, int *info) {
+    /* INFO is not written: IPOPT reads none of it, and before 3.14.14 passed 5 doubles */
     (void)n; (void)la; (void)liw; (void)maxfrt; (void)iw1; (void)nsteps; (void)icntl;
-    memset(info, 0, 20 * sizeof(int));
+    (void)info;
     Layout L;
     read_header(&L, (int *)iw);
     int h = L.h;

@@ -366,6 +366,18 @@ def build_library(name: str, code: str, flags: tuple[str, ...],
     return None, error
 
 
+def build_own(stem: str, flags: tuple[str, ...], load: Callable[[Path], T | None]
+              ) -> tuple[T | None, str]:
+    """``load`` of ``trajopt/<stem>.c`` (with its ``<stem>.h``) built by :func:`build_library`
+    as ``trajopt_<stem>``, and ""; or None and why it is not there."""
+    here = Path(__file__).parent
+    library, error = build_library(f"trajopt_{stem}", (here / f"{stem}.c").read_text(), flags,
+                                   load, {f"{stem}.h": (here / f"{stem}.h").read_text()})
+    if library is None:
+        return None, "no C compiler" if error is None else f"its build failed: {error}"
+    return library, ""
+
+
 SECONDS_PER_MB = {"-O3": 25.0, "-O2": 19.0, "-O1": 6.0, "-Og": 7.0}
 """gcc's time per MB of generated C on one core of an x86-64 server, by optimisation level
 (the scenario evaluators at -O3, IPOPT's Hessians at -Og, the other derivatives at -O1;

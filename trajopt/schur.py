@@ -6,8 +6,8 @@ in the variables (every clearance row of a scenario depends on every control poi
 sparse solver amalgamates these blocks into large dense fronts; ``schur.c`` eliminates each
 block exactly and factorises the dense n × n Schur complement, with Bunch–Kaufman pivoting in
 both and the inertia IPOPT asks for. IPOPT loads it as its MA27 (``linear_solver ma27``,
-``hsllib`` the library's path: :func:`ipopt_options`). Scalar C built without contraction:
-the same bits on every x86-64.
+``hsllib`` the library's path: :func:`ipopt_options`). Built without contraction or
+reassociation: the same bits on every x86-64.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trajopt.codegen import build_library, open_ctypes
+from trajopt.codegen import build_own, open_ctypes
 
 FLAGS = ("-O3", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 """-O3: the Schur update's row loops vectorise; without contraction or reassociation they keep
@@ -28,16 +28,10 @@ the bits of -O2."""
 @functools.cache
 def _built() -> tuple[Path | None, str]:
     """(the library's path, built once into the kernel cache, or None; why it is None)."""
-    here = Path(__file__).parent
-
     def load(lib: Path) -> Path | None:
         return lib if open_ctypes(lib) is not None else None
 
-    library, error = build_library("trajopt_schur", (here / "schur.c").read_text(), FLAGS,
-                                   load, {"schur.h": (here / "schur.h").read_text()})
-    if library is None:
-        return None, "no C compiler" if error is None else f"its build failed: {error}"
-    return library, ""
+    return build_own("schur", FLAGS, load)
 
 
 def library() -> Path:

@@ -12,11 +12,10 @@ from __future__ import annotations
 import ctypes
 import functools
 import warnings
-from pathlib import Path
 
 import numpy as np
 
-from trajopt.codegen import build_library, open_ctypes
+from trajopt.codegen import build_own, open_ctypes
 
 FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 
@@ -24,12 +23,9 @@ FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 @functools.cache
 def _built() -> tuple[ctypes.CDLL | None, str]:
     """(the library, built once into the kernel cache, or None; why it is None)."""
-    here = Path(__file__).parent
-    library, error = build_library("trajopt_symmetric", (here / "symmetric.c").read_text(),
-                                   FLAGS, open_ctypes,
-                                   {"symmetric.h": (here / "symmetric.h").read_text()})
+    library, why = build_own("symmetric", FLAGS, open_ctypes)
     if library is None:
-        return None, "no C compiler" if error is None else f"its build failed: {error}"
+        return None, why
     p, i32 = ctypes.c_void_p, ctypes.c_int
     library.ts_eigen.argtypes = [i32, p, p, p]
     library.ts_absolute.argtypes = [i32, p, ctypes.c_double, p]

@@ -19,14 +19,14 @@ Per task (the DASR-7 and single-arm scenarios, and ``panda_pair``: the reach of
   iteration and the share of its time spent in the derivatives (gradient, constraint Jacobian,
   Lagrangian Hessian); IPOPT, the Hybrid's too, with the ``--hessian`` given (default: each
   one's own: IPOPT's is ``"modified"``, the Hybrid's stage ``"exact"``) and the
-  ``--linear-solver`` (default: MUMPS);
+  ``--linear-solver`` (default: :mod:`trajopt.schur`);
 * **cold first plan** (``panda_pair`` unless ``--cold`` names others): a fresh process with an
   empty kernel cache, from loading the robot to IPOPT's first successful plan, every compile
   included.
 
     python -m experiments.bench_planning [--repeats 3] [--task NAME ...] [--cold NAME ...]
                                          [--hessian exact|modified]
-                                         [--linear-solver mumps|schur] [--out DIR]
+                                         [--linear-solver schur|mumps] [--out DIR]
 
 Prints a Markdown table, and the machine's speed before and after (``bench_problems``' first row:
 the same code runs up to a third slower on some days, which this tells apart from a change);
@@ -209,7 +209,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--hessian", choices=("exact", "modified"),
                         help="IPOPT's Hessian, the Hybrid's too (default: each one's own)")
     parser.add_argument("--linear-solver", choices=LINEAR_SOLVERS,
-                        help="IPOPT's KKT solver, the Hybrid's too (default: MUMPS)")
+                        help="IPOPT's KKT solver, the Hybrid's too (default: schur)")
     parser.add_argument("--out", type=Path, help="directory for planning.md and planning.csv")
     parser.add_argument("--cold-child", choices=TASKS, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)

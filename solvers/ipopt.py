@@ -54,7 +54,7 @@ class IpoptOptions:
     feasibility_tol: float = 1e-6
     print_level: int = 0
     compiled: bool = True
-    linear_solver: str = "mumps"
+    linear_solver: str = "schur"
     ipopt_options: dict | None = None
 
     @classmethod
@@ -86,10 +86,10 @@ HESSIANS = ("exact", "modified", "limited-memory")
 Hessian of its approximate attitude rollout, :mod:`problems.derivatives`), the same made
 positive definite (:mod:`solvers.modified_hessian`, the default), or IPOPT's quasi-Newton
 approximation."""
-LINEAR_SOLVERS = ("mumps", "schur")
-"""The ``linear_solver`` option's values: IPOPT's MUMPS, or :mod:`trajopt.schur` (each
-constraint row's slack and multiplier eliminated onto the dense Schur complement of the
-variables)."""
+LINEAR_SOLVERS = ("schur", "mumps")
+"""The ``linear_solver`` option's values: :mod:`trajopt.schur` (each constraint row's slack
+and multiplier eliminated onto the dense Schur complement of the variables), or IPOPT's
+MUMPS."""
 DEFAULTS = {f.name: f.default for f in fields(IpoptOptions)}
 """Every option's default, by name."""
 DERIVATIVES = (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))
@@ -167,9 +167,11 @@ class Ipopt:
     structure of the task, and cached on disk: the task's numbers are its parameters, so a
     new goal compiles nothing; in one process the nlpsol of one structure and settings is
     shared (:data:`SHARED`), so a new goal generates no code either);
-    linear_solver [``"mumps"``; ``"schur"``: :mod:`trajopt.schur`, which eliminates each
-    constraint row's slack and multiplier exactly and factorises the dense Schur complement of
-    the variables, for NLPs whose rows are dense in few variables (a scenario's)];
+    linear_solver [``"schur"``: :mod:`trajopt.schur`, which eliminates each constraint row's
+    slack and multiplier exactly and factorises the dense Schur complement of the variables,
+    for NLPs whose rows are dense in few variables (a scenario's), built by gcc like the
+    derivatives; ``"mumps"``: IPOPT's own, for NLPs with many variables and sparse rows, or
+    a machine without a C compiler];
     ipopt_options [None] (more IPOPT options, passed through).
     """
 
@@ -217,15 +219,20 @@ class Ipopt:
                  "constr_viol_tol": o.constr_viol_tol, "print_level": o.print_level,
                  "hessian_approximation": "limited-memory" if o.hessian == "limited-memory"
                  else "exact", "bound_relax_factor": 0.0,
-                 "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes",
-                 # MUMPS unscaled: scaling these KKT systems (a few dense columns against
-                 # hundreds of clearance rows) cost more than the factorisations it eased,
-                 # with the same or fewer iterations on the bundled tasks
-                 "mumps_permuting_scaling": 0, "mumps_scaling": 0}
+                 "mu_strategy": "adaptive", "mu_max": 1e-3, "sb": "yes"}
         if o.max_time is not None:
             ipopt["max_wall_time"] = float(o.max_time)
         if o.linear_solver == "schur":
-            ipopt.update(schur.ipopt_options())
+            try:
+                ipopt.update(schur.ipopt_options())
+            except RuntimeError as e:
+                raise RuntimeError(f"{e}; Ipopt(linear_solver='mumps') needs no compiler"
+                                   ) from e
+        else:
+            # MUMPS unscaled: scaling these KKT systems (a few dense columns against hundreds
+            # of clearance rows) cost more than the factorisations it eased, with the same or
+            # fewer iterations on the bundled tasks
+            ipopt.update({"mumps_permuting_scaling": 0, "mumps_scaling": 0})
         ipopt.update(o.ipopt_options or {})
         # the task's numbers are the parameters p: NLPs of one structure share their code,
         # and in one process their nlpsol (SHARED)

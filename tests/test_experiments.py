@@ -491,6 +491,6 @@ def test_the_planning_benchmark_measures_the_hessian_it_is_given(tmp_path):
         assert text.splitlines()[2].startswith(f"| single_arm_reach | {hessian} |")
         assert "`dual_arm_reach.evaluate` (bench_problems' batch of 40)" in text
     (row,) = bench_planning.main(["--task", "single_arm_reach", "--repeats", "1",
-                                  "--linear-solver", "schur"])
-    assert row["linear_solver"] == "schur" and row["ipopt_success"] == row["hybrid_success"] == 1
-    assert row["ipopt_iterations"] == Ipopt(linear_solver="schur").solve(p).nit
+                                  "--linear-solver", "mumps"])
+    assert row["linear_solver"] == "mumps" and row["ipopt_success"] == row["hybrid_success"] == 1
+    assert row["ipopt_iterations"] == Ipopt(linear_solver="mumps").solve(p).nit

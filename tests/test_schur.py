@@ -141,13 +141,13 @@ def test_factorisations_on_four_threads_give_the_serial_bits():
 
 @pytest.mark.parametrize("task", ["single_arm_reach", "dual_arm_reach"])
 def test_ipopt_with_the_schur_solver_plans_to_success(task):
-    """IPOPT's own convergence test with either Hessian, at SPEC success, to the objective
-    MUMPS reaches (Φ_int in deg²: within 1e-3 of it, or both below 1e-6 in the valley of
-    dual_arm_reach)."""
+    """IPOPT (the schur solver its default) passes its own convergence test with either
+    Hessian, at SPEC success, to the objective MUMPS reaches (Φ_int in deg²: within 1e-3 of
+    it, or both below 1e-6 in the valley of dual_arm_reach)."""
     p = problems.get(task)
     for hessian in ("modified", "exact"):
-        mumps = Ipopt(hessian=hessian).solve(p)
-        ours = Ipopt(hessian=hessian, linear_solver="schur").solve(p)
+        mumps = Ipopt(hessian=hessian, linear_solver="mumps").solve(p)
+        ours = Ipopt(hessian=hessian).solve(p)
         assert ours.status == "Solve_Succeeded" and ours.success
         assert abs(ours.f - mumps.f) <= max(1e-3 * abs(mumps.f), 1e-6)
 

@@ -158,3 +158,11 @@ def test_ipopt_loads_the_library_it_is_given(monkeypatch):
     monkeypatch.setattr(schur, "ipopt_options", lambda: {**real, "hsllib": "/nonexistent.so"})
     result = Ipopt(linear_solver="schur").solve(problems.get("single_arm_reach"))
     assert result.status == "Invalid_Option" and not result.success
+
+
+def test_ipopt_says_which_solver_needs_no_compiler(monkeypatch):
+    """Without the library (no C compiler), the default KKT solver fails before any solve and
+    the error names the option that needs none."""
+    monkeypatch.setattr(schur, "_built", lambda: (None, "no C compiler"))
+    with pytest.raises(RuntimeError, match=r"no C compiler.*linear_solver='mumps'"):
+        Ipopt().prepare(problems.get("single_arm_reach"))

@@ -17,12 +17,21 @@ SWARM_BUDGET = {"max_evaluations": 12_000}
 """The swarm stage's budget when ``pso`` gives none: the paper's 12,000 evaluations (its 40
 particles × 300 iterations). A longer search leaves IPOPT about as much to do and costs more in
 all (the comparison is in docs/results.md)."""
-POLISH = {"hessian": "exact"}
-"""The IPOPT stage's defaults where they differ from :class:`Ipopt`'s: the exact Hessian with
-IPOPT's inertia correction. The swarm's points on ``dual_arm_reach`` lie in its valley of optima
-(Φ_int ≈ 0), along which the modified Hessian's steps run on and off the task rows: twice the
-iterations there, where on the other bundled tasks the modified one takes fewer
-(docs/solvers.md)."""
+POLISH = {"hessian": "exact", "ipopt_options": {"perturb_dec_fact": 0.1}}
+"""The IPOPT stage's defaults where they differ from :class:`Ipopt`'s (a user's
+``ipopt_options`` join these, a user's value wins).
+
+The exact Hessian with IPOPT's inertia correction: the swarm's points on ``dual_arm_reach`` lie
+in its valley of optima (Φ_int ≈ 0), along which the modified Hessian's steps run on and off the
+task rows: twice the iterations there, where on the other bundled tasks the modified one takes
+fewer (docs/solvers.md).
+
+The correction let down by a decade per iteration (``perturb_dec_fact`` 0.1, IPOPT's default
+1/3): the swarm's best point is no smooth guess, the exact Hessian there is far from convex,
+and IPOPT's first correction is large (δ_w = 1e4 on ``dual_arm_capture``); let down by a third,
+it kept the steps short for the first 15 or so iterations. From the default guesses of the
+bundled tasks the factor changes nothing (the same iterations), and :class:`Ipopt` keeps
+IPOPT's default."""
 
 
 class Hybrid:
@@ -53,7 +62,11 @@ class Hybrid:
             except ValueError as error:
                 raise ValueError(f"{error}: the Hybrid's default swarm budget; give pso a "
                                  f"budget of its own") from None
-        self.ipopt = Ipopt(**{**POLISH, **(ipopt or {})})
+        polish = ipopt or {}
+        extra = polish.get("ipopt_options")
+        if extra is None or isinstance(extra, dict):  # the caller's join the polish's own
+            polish = {**polish, "ipopt_options": {**POLISH["ipopt_options"], **(extra or {})}}
+        self.ipopt = Ipopt(**{**POLISH, **polish})  # another type: Ipopt's own error
 
     def solve(self, problem: Problem, *, x0: np.ndarray | None = None,
               seed: int | None = None) -> Result:

@@ -374,6 +374,23 @@ def test_hybrid_swarm_has_the_paper_budget_unless_given_one():
     assert "default swarm budget" not in str(bad.value)  # among them: not the budget's fault
 
 
+def test_hybrid_polish_options_join_the_callers():
+    """The polish's own IPOPT options (solvers.hybrid.POLISH) stay unless the caller sets the
+    same one; the caller's other IPOPT options are added, not put in their place."""
+    assert Hybrid().ipopt.options.hessian == "exact"
+    assert Hybrid().ipopt.options.ipopt_options == {"perturb_dec_fact": 0.1}
+    assert Hybrid(ipopt={"ipopt_options": None}).ipopt.options.ipopt_options == {
+        "perturb_dec_fact": 0.1}
+    joined = Hybrid(ipopt={"hessian": "modified", "ipopt_options": {"max_cpu_time": 9.0}})
+    assert joined.ipopt.options.hessian == "modified"
+    assert joined.ipopt.options.ipopt_options == {"perturb_dec_fact": 0.1, "max_cpu_time": 9.0}
+    mine = Hybrid(ipopt={"ipopt_options": {"perturb_dec_fact": 1 / 3}})
+    assert mine.ipopt.options.ipopt_options == {"perturb_dec_fact": 1 / 3}
+    assert Ipopt().options.ipopt_options is None  # the baseline keeps IPOPT's defaults
+    with pytest.raises(ValueError, match="option ipopt_options must be a dict, got 3"):
+        Hybrid(ipopt={"ipopt_options": 3})
+
+
 def test_ipopt_on_planar_reach_reaches_the_grid_optimum():
     reference = json.loads(OPTIMUM.read_text())
     p = problems.get("planar_reach")

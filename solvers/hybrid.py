@@ -29,9 +29,10 @@ fewer (docs/solvers.md).
 The correction let down by a decade per iteration (``perturb_dec_fact`` 0.1, IPOPT's default
 1/3): the swarm's best point is no smooth guess, the exact Hessian there is far from convex,
 and IPOPT's first correction is large (δ_w = 1e4 on ``dual_arm_capture``); let down by a third,
-it kept the steps short for the first 15 or so iterations. :class:`Ipopt` keeps IPOPT's
-default: its own default Hessian, the modified one, is positive definite and needs no
-correction, and the paper's IPOPT baseline (the exact Hessian) keeps IPOPT's options."""
+it kept the steps short for the first 17 iterations there (7 by a decade). :class:`Ipopt`
+keeps IPOPT's default: its own default Hessian, the modified one, is positive definite and
+needs no correction, and the paper's IPOPT baseline (the exact Hessian) keeps IPOPT's
+options."""
 
 
 class Hybrid:

@@ -28,10 +28,13 @@ of them near 0 together make it positive), so a far row cannot become active wit
 search; the next search, which screens again from its own start, can take it. With fewer rows
 the subproblem is cheap next to the evaluations, and SLSQP sees every row."""
 
-NEAR = 3.0
+NEAR = 0.5
 """Rows of the scaled G above −NEAR at an SLSQP start are near activity (a clearance row's
-unit is 5 cm); the others enter as one aggregate, which stays inactive while they are all
-below −NEAR/2."""
+unit is 5 cm: 2.5 cm of clearance); the others enter as one aggregate, which stays inactive
+while they are all below −NEAR/2. The band is narrow because each row SLSQP linearises is one
+more that can make its subproblem incompatible and costlier: with 15 cm, the search on
+``dual_arm_reactionless`` linearised 258 of its 992 rows and ended outside the feasible set
+in half the seeds."""
 
 
 def aggregate(g: np.ndarray, margin: float) -> tuple[float, np.ndarray]:

@@ -376,11 +376,9 @@ def test_local_search_runs_every_period_without_stagnation(period):
     # repaired its start and searched on the constraints alone when it found nothing feasible
     ("dual_arm_reactionless", 0), ("dual_arm_reactionless", 4),
     ("dual_arm_reactionless", 5),
-    # with the 9-node rollout's evaluations this seed's swarm has found no feasible point by
-    # 50,000 evaluations (it has by 60,000): the one failure of ten in
-    # results/scenario_swarm_summary; strict, so that a fix shows
-    pytest.param("dual_arm_reactionless", 9, marks=pytest.mark.xfail(
-        strict=True, reason="infeasible at 50,000 evaluations (Φ_f 5.5° against 0.1°)"))])
+    # found no feasible point by 50,000 evaluations (Φ_f 5.5° against 0.1°) while the local
+    # search linearised the rows within 15 cm of activity, not 2.5 cm (solvers.local.NEAR)
+    ("dual_arm_reactionless", 9)])
 def test_default_swarm_solves_the_scenarios(name, seed):
     """Issue 9's target on some seeds (experiments/bench_scenarios runs ten): model §4 success
     within 50,000 evaluations, and Φ_int ≤ 1 deg² on dual_arm_reach."""

@@ -342,7 +342,7 @@ def test_local_search_aggregates_the_far_rows_and_keeps_them_feasible(monkeypatc
     rows, _, found = calls[0]
     assert len(calls) == 1 and rows["fun"](np.zeros(2)).size == 1
     assert found.status == 0 and np.all(p.evaluate(found.x)[1] < 0)  # SLSQP's, not a repair's
-    assert first.v == 0 and -np.sqrt(2) + 1e-3 < first.f < -1.0  # held off the optimal edge
+    assert first.v == 0 and -np.sqrt(2) + 0.01 < first.f < -1.0  # held off the optimal edge
     second = polish(Evaluations(p, None, None, None, 0.0), first.x, p.lower, p.upper, 100)
     rows, start, _ = calls[1]
     assert 1 < rows["fun"](start).size < p.n_con

@@ -13,10 +13,13 @@ from solvers.pso import BUDGETS, ConstrainedPSO
 from solvers.result import UNFINISHED, Result, judge
 from trajopt import checks as opt
 
-SWARM_BUDGET = {"max_evaluations": 12_000}
-"""The swarm stage's budget when ``pso`` gives none: the paper's 12,000 evaluations (its 40
-particles × 300 iterations). A longer search leaves IPOPT about as much to do and costs more in
-all (the comparison is in docs/results.md)."""
+SWARM_BUDGET = {"max_evaluations": 4_500}
+"""The swarm stage's budget when ``pso`` gives none, sized for the time to a successful plan:
+a few swarm iterations and a local search from the swarm's best find the basin, and the IPOPT
+polish does the rest. The paper's 12,000 evaluations (40 particles × 300 iterations) leave the
+polish as much to do, and take longer in all; 3,000 left it more on ``dual_arm_reactionless``
+(docs/solvers.md). A comparison at the paper's budget gives it (``experiments/configs/paper.toml``);
+a harder task may want a longer search."""
 POLISH = {"hessian": "exact", "ipopt_options": {"perturb_dec_fact": 0.1}}
 """The IPOPT stage's defaults where they differ from :class:`Ipopt`'s (a user's
 ``ipopt_options`` join these, a user's value wins).
@@ -40,8 +43,8 @@ class Hybrid:
 
     ``Hybrid(pso={...}, ipopt={...}).solve(problem, x0=None, seed=None)``.
 
-    Runs :class:`ConstrainedPSO` with the ``pso`` options (with no budget among them, the
-    paper's 12,000 evaluations: :data:`SWARM_BUDGET`), then :class:`Ipopt` with the ``ipopt``
+    Runs :class:`ConstrainedPSO` with the ``pso`` options (with no budget among them, 4,500
+    evaluations: :data:`SWARM_BUDGET`), then :class:`Ipopt` with the ``ipopt``
     options (over :data:`POLISH`) from the swarm's best point, and keeps the polished point
     only if it is strictly better by Deb's rules (like scipy's ``polish``). Both stages are in
     ``info``. Its ``success`` is that of the point it returns (the problem's criteria): an

@@ -354,15 +354,15 @@ def test_hybrid_single_arm_reach_succeeds():
     assert p.metrics(r.x, torques=False)["success"]
 
 
-def test_hybrid_swarm_has_the_paper_budget_unless_given_one():
-    """No budget in ``pso`` (None counts as none, a preset sets none): the paper's 12,000
-    evaluations; any budget given replaces it, so a run given only iterations or only seconds
-    is not cut short by the default."""
+def test_hybrid_swarm_has_its_own_budget_unless_given_one():
+    """No budget in ``pso`` (None counts as none, a preset sets none): 4,500 evaluations
+    (solvers.hybrid.SWARM_BUDGET); any budget given replaces it, so a run given only iterations
+    or only seconds is not cut short by the default."""
     budgets = ("max_iterations", "max_evaluations", "max_time")
     for pso in (None, {"max_evaluations": None}, {"preset": "paper"}):
         options = Hybrid(pso=pso).pso.options
         assert [(k, getattr(options, k)) for k in budgets if getattr(options, k) is not None] == [
-            ("max_evaluations", 12_000)]
+            ("max_evaluations", 4_500)]
     for budget, value in (("max_iterations", 50), ("max_time", 5.0), ("max_evaluations", 900)):
         options = Hybrid(pso={budget: value, "swarm_size": 30}).pso.options
         assert getattr(options, budget) == value and options.swarm_size == 30
@@ -440,7 +440,7 @@ def test_hybrid_succeeds_on_the_dual_arm_scenarios(name):
     """From the PSO's best point IPOPT converges to a model §4 success (a first run also builds
     the problem's compiled derivatives: a few minutes)."""
     p = problems.get(name)
-    r = Hybrid(ipopt={"max_iterations": 1000}).solve(p, seed=0)  # the swarm: 12,000
+    r = Hybrid(ipopt={"max_iterations": 1000}).solve(p, seed=0)  # the swarm: 4,500
     assert r.info["ipopt"].status == "Solve_Succeeded"
     assert r.info["kept"] == "ipopt"
     assert p.metrics(r.x, torques=False)["success"]

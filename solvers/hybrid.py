@@ -15,11 +15,12 @@ from trajopt import checks as opt
 
 SWARM_BUDGET = {"max_evaluations": 4_500}
 """The swarm stage's budget when ``pso`` gives none, sized for the time to a successful plan:
-a few swarm iterations and a local search from the swarm's best find the basin, and the IPOPT
-polish does the rest. The paper's 12,000 evaluations (40 particles × 300 iterations) leave the
-polish as much to do, and take longer in all; 3,000 left it more on ``dual_arm_reactionless``
-(docs/solvers.md). A comparison at the paper's budget gives it (``experiments/configs/paper.toml``);
-a harder task may want a longer search."""
+a few swarm iterations and a local search from the swarm's best bring it near the basin
+(often not yet onto the feasible set), and the IPOPT polish does the rest. The paper's 12,000
+evaluations (40 particles × 300 iterations) leave the polish about as much to do and take
+longer in all; a much smaller budget leaves it more (docs/solvers.md). A comparison at the
+paper's budget passes ``pso={"max_evaluations": 12_000}``, as
+``experiments/configs/paper.toml`` does; a harder task may want a longer search."""
 POLISH = {"hessian": "exact", "ipopt_options": {"perturb_dec_fact": 0.1}}
 """The IPOPT stage's defaults where they differ from :class:`Ipopt`'s (a user's
 ``ipopt_options`` join these, a user's value wins).

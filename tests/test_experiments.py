@@ -126,6 +126,7 @@ def test_bundled_configs_load_with_the_scenarios_of_the_paper():
     assert options["PSO-paper"]["max_iterations"] == 300  # 40 × 300 = the paper's 12,000
     assert options["PSO-paper"]["preset"] == "paper"
     assert options["PSO"]["max_evaluations"] == 12_000
+    assert options["Hybrid"]["pso"] == {"max_evaluations": 12_000}  # not the Hybrid's default
     assert len({r.id for r in paper.runs}) == len(paper.runs)
 
 
